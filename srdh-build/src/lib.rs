@@ -1,0 +1,8 @@
+//! # srdh-build
+//!
+//! Everything that happens offline, with `std`: loading scenes, making shadow
+//! rays, building SAH and SRDH trees, choosing kernels, evaluating them, and
+//! writing blobs that `srdh-core` maps and traces.
+#![warn(missing_docs)]
+
+pub mod scene;

@@ -1,0 +1,371 @@
+//! The `.srdh` blob: a fixed header, then an rkyv archive of the node and
+//! triangle arrays, loaded in place with no copy.
+//!
+//! ```text
+//! offset  size  field
+//!  0       8    magic, the ASCII bytes "SRDHBVH\0"
+//!  8       4    u32 format version, FORMAT_VERSION
+//! 12       4    u32 byte-order mark 0x0A0B0C0D (reads 0x0D0C0B0A when swapped)
+//! 16       8    u64 payload length in bytes
+//! 24       4    u32 CRC-32 (IEEE) of the payload
+//! 28       4    u32 reserved, zero
+//! 32       n    payload: the rkyv archive, root at its end
+//! ```
+//!
+//! All integers are little-endian. The archive is rkyv 0.8 with little-endian,
+//! aligned primitives and 32-bit relative pointers; `Node` and `Triangle` are
+//! archived as themselves, so the mapped arrays are `&[Node]` and `&[Triangle]`.
+//! A blob must start at a multiple of [`BLOB_ALIGN`] bytes (`mmap` gives page
+//! alignment; a `Vec<u8>` does not promise it).
+
+use crate::view::{BvhView, TreeError};
+use crate::{Node, Triangle};
+use core::fmt;
+use rkyv::bytecheck::CheckBytes;
+use rkyv::rancor::{Failure, Fallible};
+use rkyv::ser::{Allocator, Writer};
+use rkyv::traits::{CopyOptimization, NoUndef};
+use rkyv::vec::{ArchivedVec, VecResolver};
+use rkyv::{Archive, Place, Portable, Serialize};
+
+#[cfg(target_endian = "big")]
+compile_error!(
+    "srdh blobs are little-endian and mapped in place: big-endian targets are not supported"
+);
+
+/// The first eight bytes of every blob.
+pub const MAGIC: [u8; 8] = *b"SRDHBVH\0";
+/// The blob format this crate reads and writes.
+pub const FORMAT_VERSION: u32 = 1;
+/// Bytes before the payload.
+pub const HEADER_LEN: usize = 32;
+/// Required alignment of a blob's first byte.
+pub const BLOB_ALIGN: usize = 16;
+const BYTE_ORDER_MARK: u32 = 0x0A0B_0C0D;
+
+/// Why a byte buffer is not a usable blob.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum BlobError {
+    /// Fewer bytes than the header, or than the header says.
+    Truncated {
+        /// Bytes needed.
+        needed: u64,
+        /// Bytes present.
+        found: usize,
+    },
+    /// More bytes than the header says.
+    TrailingBytes {
+        /// Bytes the header accounts for.
+        expected: u64,
+        /// Bytes present.
+        found: usize,
+    },
+    /// The buffer does not start at a multiple of [`BLOB_ALIGN`].
+    Misaligned {
+        /// [`BLOB_ALIGN`].
+        required: usize,
+        /// The buffer's address modulo `required`.
+        offset: usize,
+    },
+    /// The first eight bytes are not [`MAGIC`].
+    BadMagic,
+    /// The blob was written with the other byte order.
+    WrongEndianness,
+    /// A format version this build does not read.
+    UnsupportedVersion {
+        /// Version in the header.
+        found: u32,
+        /// [`FORMAT_VERSION`].
+        supported: u32,
+    },
+    /// The header's reserved word is not zero.
+    ReservedNotZero,
+    /// The payload's CRC-32 differs from the header's.
+    ChecksumMismatch {
+        /// CRC in the header.
+        stored: u32,
+        /// CRC of the payload.
+        computed: u32,
+    },
+    /// rkyv's validation rejected the archive (a pointer or length out of
+    /// bounds, or misaligned data).
+    InvalidArchive,
+    /// The archive is well-formed but the tree is not valid.
+    Tree(TreeError),
+    /// The depth stored in the archive is not the tree's depth.
+    DepthMismatch {
+        /// Depth in the archive.
+        stored: u32,
+        /// Depth of the tree.
+        actual: u32,
+    },
+}
+
+impl fmt::Display for BlobError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            BlobError::Truncated { needed, found } => {
+                write!(f, "truncated blob: {found} bytes, at least {needed} needed")
+            }
+            BlobError::TrailingBytes { expected, found } => {
+                write!(f, "{found} bytes but the header accounts for {expected}")
+            }
+            BlobError::Misaligned { required, offset } => write!(
+                f,
+                "blob buffer starts {offset} bytes past a {required}-byte boundary; map the file or copy it to an aligned buffer"
+            ),
+            BlobError::BadMagic => write!(f, "not an srdh blob (bad magic bytes)"),
+            BlobError::WrongEndianness => write!(f, "blob has the wrong byte order"),
+            BlobError::UnsupportedVersion { found, supported } => {
+                write!(f, "blob format version {found}, this build reads version {supported}")
+            }
+            BlobError::ReservedNotZero => write!(f, "blob header's reserved word is not zero"),
+            BlobError::ChecksumMismatch { stored, computed } => write!(
+                f,
+                "payload checksum mismatch: header says {stored:#010x}, payload has {computed:#010x}"
+            ),
+            BlobError::InvalidArchive => write!(f, "payload is not a valid archive"),
+            BlobError::Tree(e) => write!(f, "invalid tree: {e}"),
+            BlobError::DepthMismatch { stored, actual } => {
+                write!(f, "archive says depth {stored}, the tree has depth {actual}")
+            }
+        }
+    }
+}
+
+impl core::error::Error for BlobError {
+    fn source(&self) -> Option<&(dyn core::error::Error + 'static)> {
+        match self {
+            BlobError::Tree(e) => Some(e),
+            _ => None,
+        }
+    }
+}
+
+impl From<TreeError> for BlobError {
+    fn from(e: TreeError) -> Self {
+        BlobError::Tree(e)
+    }
+}
+
+/// Archive `Node` and `Triangle` as themselves: they are `Pod` (every bit
+/// pattern valid, no padding) and the format is little-endian only (see the
+/// `compile_error!` above), so their in-memory layout *is* the archived one.
+macro_rules! archive_as_self {
+    ($($ty:ty),*) => {$(
+        // SAFETY: `#[repr(C)]` of `f32`/`u32` fields only; identical on every
+        // supported (little-endian) target; no interior mutability.
+        unsafe impl Portable for $ty {}
+        // SAFETY: `Pod` guarantees no padding and no uninitialised bytes.
+        unsafe impl NoUndef for $ty {}
+        // SAFETY: `Pod`: every bit pattern is a valid value.
+        unsafe impl<C: Fallible + ?Sized> CheckBytes<C> for $ty {
+            unsafe fn check_bytes(_: *const Self, _: &mut C) -> Result<(), C::Error> {
+                Ok(())
+            }
+        }
+        impl Archive for $ty {
+            // SAFETY: `Archived = Self` and the value is written bytewise.
+            const COPY_OPTIMIZATION: CopyOptimization<Self> = unsafe { CopyOptimization::enable() };
+            type Archived = Self;
+            type Resolver = ();
+            #[inline]
+            fn resolve(&self, _: (), out: Place<Self>) {
+                out.write(*self);
+            }
+        }
+        impl<S: Fallible + ?Sized> Serialize<S> for $ty {
+            #[inline]
+            fn serialize(&self, _: &mut S) -> Result<(), S::Error> {
+                Ok(())
+            }
+        }
+    )*};
+}
+archive_as_self!(Node, Triangle);
+
+/// The archive root: what the payload holds.
+#[derive(Portable, CheckBytes)]
+#[rkyv(crate = rkyv)]
+#[bytecheck(crate = rkyv::bytecheck)]
+#[repr(C)]
+pub struct ArchivedBvh {
+    /// Nodes in pair preorder, root first.
+    pub nodes: ArchivedVec<Node>,
+    /// Triangles in leaf order.
+    pub triangles: ArchivedVec<Triangle>,
+    /// Levels of the tree, checked against the tree on load.
+    pub depth: rkyv::Archived<u32>,
+}
+
+/// The serialisable form of a validated tree, archived as an [`ArchivedBvh`].
+/// Serialise it with any rkyv serializer (no allocation is needed:
+/// `rkyv::api::low::to_bytes_in_with_alloc` works), then prefix [`header`].
+#[derive(Clone, Copy, Debug)]
+pub struct BvhSource<'a> {
+    view: BvhView<'a>,
+}
+
+impl<'a> From<BvhView<'a>> for BvhSource<'a> {
+    fn from(view: BvhView<'a>) -> Self {
+        BvhSource { view }
+    }
+}
+
+/// Resolver of [`BvhSource`].
+pub struct BvhResolver {
+    nodes: VecResolver,
+    triangles: VecResolver,
+}
+
+impl BvhSource<'_> {
+    fn depth(&self) -> u32 {
+        self.view.depth()
+    }
+}
+
+impl Archive for BvhSource<'_> {
+    type Archived = ArchivedBvh;
+    type Resolver = BvhResolver;
+
+    fn resolve(&self, resolver: BvhResolver, out: Place<ArchivedBvh>) {
+        rkyv::munge::munge!(let ArchivedBvh { nodes, triangles, depth } = out);
+        ArchivedVec::resolve_from_slice(self.view.nodes(), resolver.nodes, nodes);
+        ArchivedVec::resolve_from_slice(self.view.triangles(), resolver.triangles, triangles);
+        self.depth().resolve((), depth);
+    }
+}
+
+impl<S: Fallible + Allocator + Writer + ?Sized> Serialize<S> for BvhSource<'_> {
+    fn serialize(&self, serializer: &mut S) -> Result<BvhResolver, S::Error> {
+        Ok(BvhResolver {
+            nodes: ArchivedVec::serialize_from_slice(self.view.nodes(), serializer)?,
+            triangles: ArchivedVec::serialize_from_slice(self.view.triangles(), serializer)?,
+        })
+    }
+}
+
+/// The header to write before `payload`.
+#[must_use]
+pub fn header(payload: &[u8]) -> [u8; HEADER_LEN] {
+    let mut h = [0u8; HEADER_LEN];
+    h[0..8].copy_from_slice(&MAGIC);
+    h[8..12].copy_from_slice(&FORMAT_VERSION.to_le_bytes());
+    h[12..16].copy_from_slice(&BYTE_ORDER_MARK.to_le_bytes());
+    h[16..24].copy_from_slice(&(payload.len() as u64).to_le_bytes());
+    h[24..28].copy_from_slice(&crc32fast::hash(payload).to_le_bytes());
+    h
+}
+
+fn le_u32(bytes: &[u8], at: usize) -> u32 {
+    let mut word = [0u8; 4];
+    word.copy_from_slice(&bytes[at..at + 4]);
+    u32::from_le_bytes(word)
+}
+
+/// Check the header, the buffer's length and alignment, and the checksum;
+/// return the payload.
+fn payload(bytes: &[u8]) -> Result<&[u8], BlobError> {
+    let offset = bytes.as_ptr() as usize % BLOB_ALIGN;
+    if offset != 0 {
+        return Err(BlobError::Misaligned {
+            required: BLOB_ALIGN,
+            offset,
+        });
+    }
+    if bytes.len() < HEADER_LEN {
+        return Err(BlobError::Truncated {
+            needed: HEADER_LEN as u64,
+            found: bytes.len(),
+        });
+    }
+    if bytes[0..8] != MAGIC {
+        return Err(BlobError::BadMagic);
+    }
+    if le_u32(bytes, 12) == BYTE_ORDER_MARK.swap_bytes() {
+        return Err(BlobError::WrongEndianness);
+    }
+    let version = le_u32(bytes, 8);
+    if version != FORMAT_VERSION {
+        return Err(BlobError::UnsupportedVersion {
+            found: version,
+            supported: FORMAT_VERSION,
+        });
+    }
+    if le_u32(bytes, 12) != BYTE_ORDER_MARK || le_u32(bytes, 28) != 0 {
+        return Err(BlobError::ReservedNotZero);
+    }
+    let mut len = [0u8; 8];
+    len.copy_from_slice(&bytes[16..24]);
+    let payload_len = u64::from_le_bytes(len);
+    let available = (bytes.len() - HEADER_LEN) as u64;
+    if payload_len > available {
+        return Err(BlobError::Truncated {
+            needed: payload_len.saturating_add(HEADER_LEN as u64),
+            found: bytes.len(),
+        });
+    }
+    if payload_len < available {
+        return Err(BlobError::TrailingBytes {
+            expected: payload_len + HEADER_LEN as u64,
+            found: bytes.len(),
+        });
+    }
+    let payload = &bytes[HEADER_LEN..];
+    let stored = le_u32(bytes, 24);
+    let computed = crc32fast::hash(payload);
+    if stored != computed {
+        return Err(BlobError::ChecksumMismatch { stored, computed });
+    }
+    Ok(payload)
+}
+
+impl<'a> BvhView<'a> {
+    /// View a blob in place, validating everything first: the header, the
+    /// checksum, the archive (rkyv's checked access, no allocator) and the
+    /// tree's invariants (see [`BvhView::new`]).
+    ///
+    /// # Errors
+    /// The first problem found, as a [`BlobError`].
+    pub fn from_bytes(bytes: &'a [u8]) -> Result<BvhView<'a>, BlobError> {
+        let payload = payload(bytes)?;
+        let archived = rkyv::api::low::access::<ArchivedBvh, Failure>(payload)
+            .map_err(|_| BlobError::InvalidArchive)?;
+        let view = BvhView::new(archived.nodes.as_slice(), archived.triangles.as_slice())?;
+        if view.depth() != archived.depth.to_native() {
+            return Err(BlobError::DepthMismatch {
+                stored: archived.depth.to_native(),
+                actual: view.depth(),
+            });
+        }
+        Ok(view)
+    }
+
+    /// View a trusted blob in place, checking nothing but the header's length
+    /// fields (no checksum, no archive validation, no tree invariants).
+    ///
+    /// # Safety
+    /// `bytes` must be a blob that [`BvhView::from_bytes`] accepts, for example
+    /// one this crate's writer produced and that has not changed since, and it
+    /// must start at a multiple of [`BLOB_ALIGN`]. Anything else is undefined
+    /// behaviour: traversal indexes without bounds checks.
+    ///
+    /// # Errors
+    /// [`BlobError::Truncated`] when the buffer is shorter than its header.
+    pub unsafe fn from_bytes_unchecked(bytes: &'a [u8]) -> Result<BvhView<'a>, BlobError> {
+        if bytes.len() < HEADER_LEN {
+            return Err(BlobError::Truncated {
+                needed: HEADER_LEN as u64,
+                found: bytes.len(),
+            });
+        }
+        let payload = &bytes[HEADER_LEN..];
+        // SAFETY: the caller promises a valid, aligned archive.
+        let archived = unsafe { rkyv::api::access_unchecked::<ArchivedBvh>(payload) };
+        let (nodes, triangles) = (archived.nodes.as_slice(), archived.triangles.as_slice());
+        // SAFETY: the caller promises the tree invariants hold, the stored
+        // depth among them.
+        Ok(unsafe { BvhView::new_unchecked(nodes, triangles, archived.depth.to_native()) })
+    }
+}

@@ -1,0 +1,204 @@
+//! Any-hit traversal: the fast loop, its counted twin, a batch entry point and
+//! a recursive reference.
+
+use crate::geometry::PreparedRay;
+use crate::view::{BvhView, MAX_DEPTH};
+use crate::{Node, Ray, Triangle};
+use core::fmt;
+
+/// What a counted traversal did: the SRDH paper's cost measure.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct TraversalStats {
+    /// Nodes visited, i.e. ray/box tests (a node is tested when it is visited,
+    /// hit or not).
+    pub nodes: u64,
+    /// Ray/triangle tests.
+    pub triangles: u64,
+}
+
+impl core::ops::AddAssign for TraversalStats {
+    fn add_assign(&mut self, rhs: TraversalStats) {
+        self.nodes += rhs.nodes;
+        self.triangles += rhs.triangles;
+    }
+}
+
+/// A sink for traversal events; the `()` sink compiles away.
+trait Counter {
+    fn node(&mut self);
+    fn triangle(&mut self);
+}
+
+impl Counter for () {
+    #[inline(always)]
+    fn node(&mut self) {}
+    #[inline(always)]
+    fn triangle(&mut self) {}
+}
+
+impl Counter for TraversalStats {
+    #[inline(always)]
+    fn node(&mut self) {
+        self.nodes += 1;
+    }
+    #[inline(always)]
+    fn triangle(&mut self) {
+        self.triangles += 1;
+    }
+}
+
+/// Whether an inner node's kernel visits its right child first for this ray.
+#[inline(always)]
+fn right_first(node: &Node, ray: &PreparedRay) -> u32 {
+    let kernel = node.meta & 0b11;
+    let negative = (ray.negative_bits() >> node.axis_bits()) & 1;
+    ((kernel >> 1) & negative) ^ (kernel & 1)
+}
+
+#[inline(always)]
+fn traverse<C: Counter>(bvh: &BvhView<'_>, ray: &PreparedRay, counter: &mut C) -> bool {
+    let nodes = bvh.nodes();
+    let triangles = bvh.triangles();
+    if nodes.is_empty() || !ray.is_traceable() {
+        return false;
+    }
+    // Pending second children. An inner node at level `L` has at most `L − 1`
+    // pending entries below it, and inner nodes sit above the deepest level,
+    // so at most `depth − 1 < MAX_DEPTH` entries are ever stored.
+    let mut stack = [0u32; MAX_DEPTH];
+    let mut len = 0usize;
+    let mut index = 0u32;
+    loop {
+        // SAFETY: `index` is 0 (the tree is non-empty) or a child index, and
+        // `BvhView` proved every child index is below `nodes.len()`.
+        let node = unsafe { nodes.get_unchecked(index as usize) };
+        counter.node();
+        if ray.hits_box(&node.min, &node.max) {
+            let count = node.triangle_count();
+            if count == 0 {
+                let first_is_right = right_first(node, ray);
+                // SAFETY: `len < MAX_DEPTH` by the depth bound above, which
+                // `BvhView` proved.
+                unsafe { *stack.get_unchecked_mut(len) = node.index + 1 - first_is_right };
+                len += 1;
+                index = node.index + first_is_right;
+                continue;
+            }
+            let first = node.index as usize;
+            // SAFETY: `BvhView` proved `first + count <= triangles.len()`.
+            let leaf = unsafe { triangles.get_unchecked(first..first + count as usize) };
+            for triangle in leaf {
+                counter.triangle();
+                if triangle.intersect(ray).is_some() {
+                    return true;
+                }
+            }
+        }
+        if len == 0 {
+            return false;
+        }
+        len -= 1;
+        // SAFETY: `len` is below the number of entries stored.
+        index = unsafe { *stack.get_unchecked(len) };
+    }
+}
+
+/// Whether anything in `bvh` blocks `ray` (any hit in `[tmin, tmax]`).
+///
+/// Each inner node's [`Kernel`](crate::Kernel) decides which child is visited
+/// first; the answer does not depend on it, the cost does. A degenerate ray
+/// (see [`Ray::is_traceable`]) is never occluded. No allocation, no panic.
+#[inline]
+#[must_use]
+pub fn occluded(bvh: &BvhView<'_>, ray: &Ray) -> bool {
+    traverse(bvh, &PreparedRay::new(ray), &mut ())
+}
+
+/// [`occluded`], also returning the nodes visited and triangles tested.
+#[inline]
+#[must_use]
+pub fn occluded_counted(bvh: &BvhView<'_>, ray: &Ray) -> (bool, TraversalStats) {
+    let mut stats = TraversalStats::default();
+    let hit = traverse(bvh, &PreparedRay::new(ray), &mut stats);
+    (hit, stats)
+}
+
+/// The output slice of [`occluded_batch`] is not as long as the ray slice.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BatchLengthMismatch {
+    /// Rays given.
+    pub rays: usize,
+    /// Answer slots given.
+    pub answers: usize,
+}
+
+impl fmt::Display for BatchLengthMismatch {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} rays but {} answer slots", self.rays, self.answers)
+    }
+}
+
+impl core::error::Error for BatchLengthMismatch {}
+
+/// Trace every ray of `rays`, writing `answers[i] = occluded(bvh, &rays[i])`.
+///
+/// # Errors
+/// [`BatchLengthMismatch`] when the slices differ in length (nothing is
+/// written).
+pub fn occluded_batch(
+    bvh: &BvhView<'_>,
+    rays: &[Ray],
+    answers: &mut [bool],
+) -> Result<(), BatchLengthMismatch> {
+    if rays.len() != answers.len() {
+        return Err(BatchLengthMismatch {
+            rays: rays.len(),
+            answers: answers.len(),
+        });
+    }
+    for (ray, answer) in rays.iter().zip(answers) {
+        *answer = occluded(bvh, ray);
+    }
+    Ok(())
+}
+
+/// The obviously correct any-hit traversal the fast loop is tested against:
+/// recursive, following the SRDH paper's pseudocode line by line. Visits and
+/// counts exactly what [`occluded_counted`] does.
+#[must_use]
+pub fn occluded_reference(bvh: &BvhView<'_>, ray: &Ray) -> (bool, TraversalStats) {
+    fn visit(bvh: &BvhView<'_>, index: u32, ray: &PreparedRay, stats: &mut TraversalStats) -> bool {
+        let Some(node) = bvh.nodes().get(index as usize) else {
+            return false;
+        };
+        stats.nodes += 1;
+        if !ray.hits_box(&node.min, &node.max) {
+            return false;
+        }
+        if node.is_leaf() {
+            let first = node.index as usize;
+            let last = first + node.triangle_count() as usize;
+            return bvh.triangles().get(first..last).unwrap_or(&[]).iter().any(|t| {
+                stats.triangles += 1;
+                t.intersect(ray).is_some()
+            });
+        }
+        let (first, second) = if right_first(node, ray) == 1 {
+            (node.index + 1, node.index)
+        } else {
+            (node.index, node.index + 1)
+        };
+        visit(bvh, first, ray, stats) || visit(bvh, second, ray, stats)
+    }
+    let prepared = PreparedRay::new(ray);
+    let mut stats = TraversalStats::default();
+    let hit = !bvh.is_empty() && prepared.is_traceable() && visit(bvh, 0, &prepared, &mut stats);
+    (hit, stats)
+}
+
+/// Any hit by testing every triangle: no tree at all.
+#[must_use]
+pub fn occluded_brute_force(triangles: &[Triangle], ray: &Ray) -> bool {
+    let prepared = PreparedRay::new(ray);
+    prepared.is_traceable() && triangles.iter().any(|t| t.intersect(&prepared).is_some())
+}
