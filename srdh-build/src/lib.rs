@@ -6,3 +6,14 @@
 #![warn(missing_docs)]
 
 pub mod scene;
+pub mod demo;
+pub mod atomic;
+pub mod rayfile;
+pub mod blob;
+pub mod closest;
+pub mod eval;
+pub mod sah;
+pub mod tree;
+pub mod allhits;
+pub mod kernels;
+pub mod srdh;

@@ -1,0 +1,383 @@
+//! Choosing kernels for a fixed tree from representative rays, with the SRDH
+//! paper's exact recursive cost, and the per-ray oracle lower bound.
+//!
+//! For a ray `r` and node `N` (Feltman et al., HPG 2012):
+//! `C(N,r) = c_b + I(N,r)·C′(N,r)`, with
+//! `C′(N,r) = (1−κ̄(r)·H(R,r))·C(L,r) + (1−κ(r)·H(L,r))·C(R,r)`
+//! for an inner node, and for a leaf the triangle tests until the first hit.
+//! `I` says the ray's segment crosses the box, `H` that it hits a triangle of
+//! the subtree. With `c_b = c_p = 1` this is exactly the box plus triangle
+//! tests the traversal makes (tested below).
+
+use crate::allhits::AllHits;
+use crate::srdh::KernelSet;
+use crate::tree::Bvh;
+use rayon::prelude::*;
+use srdh_core::{Kernel, Node, PreparedRay, Ray};
+use std::sync::atomic::{AtomicU8, Ordering};
+
+/// Below this many rays a subtree is solved on one thread.
+const PARALLEL_RAYS: usize = 2048;
+
+/// Box and triangle test costs of the cost model.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Costs {
+    /// One ray/box test (`c_b`).
+    pub box_test: f64,
+    /// One ray/triangle test (`c_p`).
+    pub triangle_test: f64,
+}
+
+impl Default for Costs {
+    fn default() -> Self {
+        Costs {
+            box_test: 1.0,
+            triangle_test: 1.0,
+        }
+    }
+}
+
+/// The rays' hits as positions in `bvh`'s triangle array, per ray ascending,
+/// and each node's triangle range: enough to answer `H(N, r)` by a binary
+/// search.
+struct HitIndex {
+    offsets: Vec<usize>,
+    positions: Vec<u32>,
+    /// `range[n]`: the triangles under node `n` (consecutive in leaf order).
+    range: Vec<(u32, u32)>,
+}
+
+impl HitIndex {
+    fn new(bvh: &Bvh, hits: &AllHits) -> HitIndex {
+        let mut position_of = vec![0u32; bvh.source_index().len()];
+        for (pos, &src) in bvh.source_index().iter().enumerate() {
+            position_of[src as usize] = pos as u32;
+        }
+        let mut offsets = Vec::with_capacity(hits.ray_count() + 1);
+        offsets.push(0);
+        let mut positions = Vec::with_capacity(hits.total_hits());
+        for r in 0..hits.ray_count() {
+            let first = positions.len();
+            positions.extend(hits.hits(r).iter().map(|&t| position_of[t as usize]));
+            positions[first..].sort_unstable();
+            offsets.push(positions.len());
+        }
+        let nodes = bvh.nodes();
+        let mut range = vec![(0, 0); nodes.len()];
+        // Children come after their parent, so a reverse sweep sees them first.
+        for i in (0..nodes.len()).rev() {
+            let n = &nodes[i];
+            range[i] = if n.is_leaf() {
+                (n.index, n.index + n.triangle_count())
+            } else {
+                (range[n.index as usize].0, range[n.index as usize + 1].1)
+            };
+        }
+        HitIndex {
+            offsets,
+            positions,
+            range,
+        }
+    }
+
+    fn hits(&self, ray: u32) -> &[u32] {
+        &self.positions[self.offsets[ray as usize]..self.offsets[ray as usize + 1]]
+    }
+
+    /// `H(node, ray)`.
+    fn hits_subtree(&self, node: u32, ray: u32) -> bool {
+        let (lo, hi) = self.range[node as usize];
+        let hits = self.hits(ray);
+        let i = hits.partition_point(|&p| p < lo);
+        i < hits.len() && hits[i] < hi
+    }
+
+    /// Triangle tests a leaf makes for `ray`: up to and including the first hit.
+    fn leaf_tests(&self, leaf: &Node, ray: u32) -> u32 {
+        let (lo, hi) = (leaf.index, leaf.index + leaf.triangle_count());
+        let hits = self.hits(ray);
+        let i = hits.partition_point(|&p| p < lo);
+        if i < hits.len() && hits[i] < hi {
+            hits[i] - lo + 1
+        } else {
+            leaf.triangle_count()
+        }
+    }
+}
+
+struct Solver<'a> {
+    nodes: &'a [Node],
+    rays: &'a [PreparedRay],
+    index: HitIndex,
+    kernels: Vec<AtomicU8>,
+    set: Option<KernelSet>,
+    costs: Costs,
+}
+
+impl Solver<'_> {
+    fn kernel(&self, node: u32) -> Kernel {
+        Kernel::from_bits(u32::from(self.kernels[node as usize].load(Ordering::Relaxed)))
+    }
+
+    fn right_first(&self, kernel: Kernel, node: &Node, ray: u32) -> bool {
+        kernel.right_first((self.rays[ray as usize].negative_bits() >> node.axis_bits()) & 1 != 0)
+    }
+
+    /// `C(node, r)` for every ray of `cross` (rays whose segment crosses the
+    /// node's box). With a kernel set, first re-choose the node's kernel to
+    /// minimise the cost summed over the rays that visit it (`visits`, under
+    /// the current kernels), or over all crossing rays when none does.
+    fn solve(&self, node_index: u32, cross: &[u32], visits: &[bool]) -> Vec<f64> {
+        let node = &self.nodes[node_index as usize];
+        let cb = self.costs.box_test;
+        if node.is_leaf() {
+            return cross
+                .iter()
+                .map(|&r| cb + self.costs.triangle_test * f64::from(self.index.leaf_tests(node, r)))
+                .collect();
+        }
+        let children = [node.index, node.index + 1];
+        let current = self.kernel(node_index);
+        let hit = |side: usize, r: u32| self.index.hits_subtree(children[side], r);
+        // Per child: which of `cross` cross it too, and whether they visit it
+        // under the current kernel.
+        let mut child_cross: [Vec<u32>; 2] = [Vec::new(), Vec::new()];
+        let mut child_visits: [Vec<bool>; 2] = [Vec::new(), Vec::new()];
+        let mut crosses_child: [Vec<bool>; 2] = [vec![false; cross.len()], vec![false; cross.len()]];
+        for (j, &r) in cross.iter().enumerate() {
+            let ray = &self.rays[r as usize];
+            let right_first = self.right_first(current, node, r);
+            for side in 0..2 {
+                let c = &self.nodes[children[side] as usize];
+                if ray.hits_box(&c.min, &c.max) {
+                    crosses_child[side][j] = true;
+                    child_cross[side].push(r);
+                    // Side 0 is skipped when the right child goes first and hits.
+                    let skipped = if side == 0 { right_first && hit(1, r) } else { !right_first && hit(0, r) };
+                    child_visits[side].push(visits[j] && !skipped);
+                }
+            }
+        }
+        let [cross_l, cross_r] = &child_cross;
+        let [visits_l, visits_r] = &child_visits;
+        let (cost_l, cost_r) = if cross.len() > PARALLEL_RAYS {
+            rayon::join(
+                || self.solve(children[0], cross_l, visits_l),
+                || self.solve(children[1], cross_r, visits_r),
+            )
+        } else {
+            (
+                self.solve(children[0], cross_l, visits_l),
+                self.solve(children[1], cross_r, visits_r),
+            )
+        };
+        // Child costs aligned with `cross` (a child not crossed costs its box test).
+        let mut aligned = [vec![cb; cross.len()], vec![cb; cross.len()]];
+        for (side, costs) in [cost_l, cost_r].into_iter().enumerate() {
+            let mut next = costs.into_iter();
+            for (j, slot) in aligned[side].iter_mut().enumerate() {
+                if crosses_child[side][j] {
+                    *slot = next.next().unwrap_or(cb);
+                }
+            }
+        }
+        let cost_with = |kernel: Kernel, j: usize, r: u32| {
+            let (cl, cr) = (aligned[0][j], aligned[1][j]);
+            cb + if self.right_first(kernel, node, r) {
+                cr + if hit(1, r) { 0.0 } else { cl }
+            } else {
+                cl + if hit(0, r) { 0.0 } else { cr }
+            }
+        };
+        let mut kernel = current;
+        if let Some(set) = self.set {
+            let any_visit = visits.iter().any(|&v| v);
+            let total = |k: Kernel| -> f64 {
+                cross
+                    .iter()
+                    .enumerate()
+                    .filter(|&(j, _)| !any_visit || visits[j])
+                    .map(|(j, &r)| cost_with(k, j, r))
+                    .sum()
+            };
+            if !cross.is_empty() {
+                let mut best = total(current);
+                for &k in set.kernels() {
+                    let c = total(k);
+                    if c < best {
+                        best = c;
+                        kernel = k;
+                    }
+                }
+                self.kernels[node_index as usize].store(kernel as u8, Ordering::Relaxed);
+            }
+        }
+        cross.iter().enumerate().map(|(j, &r)| cost_with(kernel, j, r)).collect()
+    }
+}
+
+fn solver<'a>(bvh: &'a Bvh, rays: &'a [PreparedRay], hits: &AllHits, set: Option<KernelSet>, costs: Costs) -> Solver<'a> {
+    Solver {
+        nodes: bvh.nodes(),
+        rays,
+        index: HitIndex::new(bvh, hits),
+        kernels: bvh.nodes().iter().map(|n| AtomicU8::new(n.kernel() as u8)).collect(),
+        set,
+        costs,
+    }
+}
+
+fn root_rays(bvh: &Bvh, rays: &[PreparedRay]) -> Vec<u32> {
+    let Some(root) = bvh.nodes().first() else {
+        return Vec::new();
+    };
+    (0..rays.len() as u32)
+        .filter(|&r| {
+            let ray = &rays[r as usize];
+            ray.is_traceable() && ray.hits_box(&root.min, &root.max)
+        })
+        .collect()
+}
+
+/// Re-choose every inner node's kernel from `set` to minimise the exact cost
+/// of `rays` (whose every hit in `bvh` is `hits`), bottom-up: a node's
+/// kernel is chosen knowing its subtrees' costs under their chosen kernels,
+/// weighted by the rays that visit it under the kernels of the previous
+/// pass. `passes` rounds (2 is plenty; each is one sweep).
+pub fn choose_kernels(bvh: &mut Bvh, rays: &[Ray], hits: &AllHits, set: KernelSet, costs: Costs, passes: usize) {
+    let prepared: Vec<PreparedRay> = rays.par_iter().map(PreparedRay::new).collect();
+    for _ in 0..passes {
+        let chosen: Vec<Kernel> = {
+            let s = solver(bvh, &prepared, hits, Some(set), costs);
+            let cross = root_rays(bvh, &prepared);
+            let visits = vec![true; cross.len()];
+            s.solve(0, &cross, &visits);
+            (0..bvh.nodes().len() as u32).map(|n| s.kernel(n)).collect()
+        };
+        bvh.set_kernels(|i, _| chosen[i]);
+    }
+}
+
+/// `C(root, r)` of the cost model for every ray, under the tree's kernels
+/// (degenerate rays and rays that miss the root: 0, as the traversal does no
+/// work for a degenerate ray; a ray that misses the root costs one box test).
+#[must_use]
+pub fn model_costs(bvh: &Bvh, rays: &[Ray], hits: &AllHits, costs: Costs) -> Vec<f64> {
+    let prepared: Vec<PreparedRay> = rays.par_iter().map(PreparedRay::new).collect();
+    let s = solver(bvh, &prepared, hits, None, costs);
+    let cross = root_rays(bvh, &prepared);
+    let visits = vec![true; cross.len()];
+    let crossing = if bvh.nodes().is_empty() { Vec::new() } else { s.solve(0, &cross, &visits) };
+    let mut out: Vec<f64> = prepared
+        .iter()
+        .map(|r| if r.is_traceable() && !bvh.nodes().is_empty() { costs.box_test } else { 0.0 })
+        .collect();
+    for (&r, c) in cross.iter().zip(crossing) {
+        out[r as usize] = c;
+    }
+    out
+}
+
+/// The cheapest any-hit traversal of `bvh` for one ray if the child order
+/// could be chosen per ray and per node (a lower bound for every kernel
+/// assignment of this tree): fewest nodes visited, then fewest triangle tests.
+#[must_use]
+pub fn oracle_stats(bvh: &Bvh, ray: &Ray) -> srdh_core::TraversalStats {
+    fn visit(bvh: &Bvh, index: u32, ray: &PreparedRay) -> (bool, (u64, u64)) {
+        let node = &bvh.nodes()[index as usize];
+        if !ray.hits_box(&node.min, &node.max) {
+            return (false, (1, 0));
+        }
+        if node.is_leaf() {
+            let first = node.index as usize;
+            let leaf = &bvh.triangles()[first..first + node.triangle_count() as usize];
+            return match leaf.iter().position(|t| t.intersect(ray).is_some()) {
+                Some(i) => (true, (1, i as u64 + 1)),
+                None => (false, (1, leaf.len() as u64)),
+            };
+        }
+        let (hl, cl) = visit(bvh, node.index, ray);
+        let (hr, cr) = visit(bvh, node.index + 1, ray);
+        let add = |a: (u64, u64), b: (u64, u64)| (a.0 + b.0, a.1 + b.1);
+        let left_first = if hl { cl } else { add(cl, cr) };
+        let right_first = if hr { cr } else { add(cl, cr) };
+        (hl || hr, add((1, 0), left_first.min(right_first)))
+    }
+    let prepared = PreparedRay::new(ray);
+    if bvh.nodes().is_empty() || !prepared.is_traceable() {
+        return srdh_core::TraversalStats::default();
+    }
+    let (_, (nodes, triangles)) = visit(bvh, 0, &prepared);
+    srdh_core::TraversalStats { nodes, triangles }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sah::{build_sah, SahConfig};
+    use srdh_core::{occluded_counted, Triangle};
+
+    /// A seeded soup of small triangles and rays through it.
+    fn scene(seed: u64, n: usize, rays: usize) -> (Vec<Triangle>, Vec<Ray>) {
+        let mut state = seed;
+        let mut next = move || {
+            state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut z = state;
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            ((z ^ (z >> 31)) >> 40) as f32 / (1u64 << 24) as f32
+        };
+        let tris = (0..n)
+            .map(|_| {
+                let c = [next() * 10.0, next() * 10.0, next() * 10.0];
+                let mut v = |c: [f32; 3], s: f32| [c[0] + s * (next() - 0.5), c[1] + s * (next() - 0.5), c[2] + s * (next() - 0.5)];
+                Triangle::new(v(c, 2.0), v(c, 2.0), v(c, 2.0))
+            })
+            .collect();
+        let rays = (0..rays)
+            .map(|_| {
+                let o = [next() * 12.0 - 1.0, next() * 12.0 - 1.0, next() * 12.0 - 1.0];
+                let p = [next() * 12.0 - 1.0, next() * 12.0 - 1.0, next() * 12.0 - 1.0];
+                Ray::new(o, [p[0] - o[0], p[1] - o[1], p[2] - o[2]], 0.0, 1.0)
+            })
+            .collect();
+        (tris, rays)
+    }
+
+    #[test]
+    fn cost_model_equals_the_tests_the_traversal_makes() {
+        let (tris, rays) = scene(7, 600, 400);
+        let mut bvh = build_sah(&tris, &SahConfig { max_leaf_size: 4, ..SahConfig::default() }).unwrap();
+        // Mixed kernels, so every kernel's formula is exercised.
+        bvh.set_kernels(|i, _| Kernel::ALL[(i * 7 + i / 3) % 4]);
+        let hits = AllHits::trace(&bvh, &rays);
+        let model = model_costs(&bvh, &rays, &hits, Costs::default());
+        for (r, ray) in rays.iter().enumerate() {
+            let (_, stats) = occluded_counted(&bvh.view(), ray);
+            assert_eq!(model[r], (stats.nodes + stats.triangles) as f64, "ray {r}");
+        }
+    }
+
+    #[test]
+    fn chosen_kernels_never_cost_more_on_the_training_rays() {
+        let (tris, rays) = scene(11, 2000, 1500);
+        let mut bvh = build_sah(&tris, &SahConfig::default()).unwrap();
+        let hits = AllHits::trace(&bvh, &rays);
+        let total = |bvh: &Bvh| -> u64 {
+            rays.iter()
+                .map(|r| {
+                    let s = occluded_counted(&bvh.view(), r).1;
+                    s.nodes + s.triangles
+                })
+                .sum()
+        };
+        let before = total(&bvh);
+        choose_kernels(&mut bvh, &rays, &hits, KernelSet::All, Costs::default(), 2);
+        let after = total(&bvh);
+        assert!(after <= before, "{after} > {before}");
+        // And the oracle bounds every kernel assignment from below.
+        let oracle: u64 = rays.iter().map(|r| oracle_stats(&bvh, r)).map(|s| s.nodes).sum();
+        let nodes: u64 = rays.iter().map(|r| occluded_counted(&bvh.view(), r).1.nodes).sum();
+        assert!(oracle <= nodes);
+    }
+}

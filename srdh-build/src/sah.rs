@@ -1,0 +1,515 @@
+//! Stage 1: a binned SAH build (Wald, "On fast construction of SAH-based
+//! bounding volume hierarchies", 2007), parallel on large nodes, with a depth
+//! bound it proves rather than hopes for.
+
+use crate::tree::{Aabb, BuildNode, Bvh};
+use glam::Vec3A;
+use rayon::prelude::*;
+use srdh_core::{Axis, Kernel, Triangle, TreeError, MAX_DEPTH, MAX_LEAF_TRIANGLES, MAX_TRIANGLES};
+
+/// Most bins per axis a build may use.
+pub const MAX_BINS: usize = 256;
+/// Nodes with more triangles than this bin and recurse in parallel.
+pub(crate) const PARALLEL_THRESHOLD: usize = 1 << 14;
+
+/// Parameters of the SAH build.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SahConfig {
+    /// Bins per axis (2 ..= [`MAX_BINS`]); the SRDH paper uses 32.
+    pub bins: usize,
+    /// Cost of visiting a node (one ray/box test).
+    pub traversal_cost: f32,
+    /// Cost of one ray/triangle test.
+    pub triangle_cost: f32,
+    /// Most triangles in a leaf (1 ..= [`MAX_LEAF_TRIANGLES`]).
+    pub max_leaf_size: u32,
+    /// Most levels (1 ..= [`MAX_DEPTH`]); near it the build falls back to
+    /// balanced splits so that no leaf exceeds `max_leaf_size`.
+    pub max_depth: usize,
+    /// Kernel written into every inner node.
+    pub kernel: Kernel,
+}
+
+impl Default for SahConfig {
+    /// 32 bins; box and triangle tests cost the same, which is the cost the
+    /// evaluation counts (nodes + triangle tests per ray); leaves of at most 8.
+    fn default() -> Self {
+        SahConfig {
+            bins: 32,
+            traversal_cost: 1.0,
+            triangle_cost: 1.0,
+            max_leaf_size: 8,
+            max_depth: MAX_DEPTH,
+            kernel: Kernel::LeftFirst,
+        }
+    }
+}
+
+/// Why a tree could not be built.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum BuildError {
+    /// More triangles than the blob format indexes.
+    #[error("{count} triangles exceed the limit of {limit}")]
+    TooManyTriangles {
+        /// Triangles given.
+        count: usize,
+        /// [`MAX_TRIANGLES`].
+        limit: u32,
+    },
+    /// A vertex coordinate is NaN or infinite.
+    #[error("triangle {index} (0-based, in input order) has a non-finite vertex")]
+    NonFiniteTriangle {
+        /// Input position of the triangle.
+        index: usize,
+    },
+    /// A parameter is out of range.
+    #[error("invalid build parameter: {0}")]
+    InvalidConfig(String),
+    /// `max_depth` levels cannot hold the triangles in leaves of `max_leaf_size`.
+    #[error("{triangles} triangles do not fit in {max_depth} levels of leaves of at most {max_leaf_size}")]
+    DepthTooSmall {
+        /// Triangles given.
+        triangles: usize,
+        /// The configured depth limit.
+        max_depth: usize,
+        /// The configured leaf size limit.
+        max_leaf_size: u32,
+    },
+    /// The flattened tree broke an invariant (a builder bug).
+    #[error("the built tree is invalid: {0}")]
+    Tree(#[from] TreeError),
+}
+
+/// A triangle's bounds and input position, which the build permutes.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Prim {
+    pub(crate) bounds: Aabb,
+    pub(crate) index: u32,
+}
+
+impl Prim {
+    #[inline]
+    pub(crate) fn centroid(&self) -> Vec3A {
+        self.bounds.center()
+    }
+}
+
+/// Check the input and the parameters, and make the primitive references.
+pub(crate) fn prepare(triangles: &[Triangle], config: &SahConfig) -> Result<Vec<Prim>, BuildError> {
+    if triangles.len() > MAX_TRIANGLES as usize {
+        return Err(BuildError::TooManyTriangles {
+            count: triangles.len(),
+            limit: MAX_TRIANGLES,
+        });
+    }
+    if !(2..=MAX_BINS).contains(&config.bins) {
+        return Err(BuildError::InvalidConfig(format!(
+            "bins is {}, must be 2 to {MAX_BINS}",
+            config.bins
+        )));
+    }
+    if !(1..=MAX_LEAF_TRIANGLES).contains(&config.max_leaf_size) {
+        return Err(BuildError::InvalidConfig(format!(
+            "max_leaf_size is {}, must be 1 to {MAX_LEAF_TRIANGLES}",
+            config.max_leaf_size
+        )));
+    }
+    if !(1..=MAX_DEPTH).contains(&config.max_depth) {
+        return Err(BuildError::InvalidConfig(format!(
+            "max_depth is {}, must be 1 to {MAX_DEPTH}",
+            config.max_depth
+        )));
+    }
+    for (name, cost) in [
+        ("traversal_cost", config.traversal_cost),
+        ("triangle_cost", config.triangle_cost),
+    ] {
+        if !(cost.is_finite() && cost >= 0.0) {
+            return Err(BuildError::InvalidConfig(format!(
+                "{name} is {cost}, must be finite and non-negative"
+            )));
+        }
+    }
+    if let Some(index) = triangles.iter().position(|t| !t.is_finite()) {
+        return Err(BuildError::NonFiniteTriangle { index });
+    }
+    if levels_needed(triangles.len(), config.max_leaf_size) >= config.max_depth {
+        return Err(BuildError::DepthTooSmall {
+            triangles: triangles.len(),
+            max_depth: config.max_depth,
+            max_leaf_size: config.max_leaf_size,
+        });
+    }
+    Ok(triangles
+        .iter()
+        .enumerate()
+        .map(|(i, t)| Prim {
+            bounds: Aabb::of_triangle(t),
+            index: i as u32,
+        })
+        .collect())
+}
+
+/// Splits below a node of `n` triangles needed to reach leaves of at most
+/// `max_leaf` if every split halved the count: `⌈log₂ ⌈n / max_leaf⌉⌉`.
+pub(crate) fn levels_needed(n: usize, max_leaf: u32) -> usize {
+    let leaves = n.div_ceil(max_leaf as usize);
+    if leaves <= 1 {
+        0
+    } else {
+        (leaves - 1).ilog2() as usize + 1
+    }
+}
+
+/// Build a binned SAH tree over `triangles`.
+///
+/// Deterministic: the same input and configuration give the same tree, on any
+/// number of threads.
+///
+/// # Errors
+/// Non-finite input, too many triangles, or parameters out of range.
+pub fn build_sah(triangles: &[Triangle], config: &SahConfig) -> Result<Bvh, BuildError> {
+    let mut prims = prepare(triangles, config)?;
+    let root = (!prims.is_empty()).then(|| build_node(&mut prims, 0, 1, config));
+    let order = prims.iter().map(|p| p.index).collect();
+    Ok(Bvh::from_build_tree(root.as_ref(), triangles, order)?)
+}
+
+/// Bounds of the primitives and of their centroids, in one pass.
+pub(crate) fn bounds_of(prims: &[Prim]) -> (Aabb, Aabb) {
+    let fold = |(b, c): (Aabb, Aabb), p: &Prim| (b.union(p.bounds), c.grow(p.centroid()));
+    let merge = |(b1, c1): (Aabb, Aabb), (b2, c2): (Aabb, Aabb)| (b1.union(b2), c1.union(c2));
+    let empty = (Aabb::EMPTY, Aabb::EMPTY);
+    if prims.len() > PARALLEL_THRESHOLD {
+        prims
+            .par_chunks(PARALLEL_THRESHOLD / 4)
+            .map(|chunk| chunk.iter().fold(empty, fold))
+            .reduce(|| empty, merge)
+    } else {
+        prims.iter().fold(empty, fold)
+    }
+}
+
+/// Maps a centroid coordinate to its bin on one axis.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Binning {
+    pub(crate) axis: usize,
+    origin: f32,
+    scale: f32,
+    pub(crate) bins: usize,
+}
+
+impl Binning {
+    /// Binning of `centroids` on `axis`, or `None` when all centroids share
+    /// that coordinate.
+    pub(crate) fn new(centroids: &Aabb, axis: usize, bins: usize) -> Option<Binning> {
+        let extent = centroids.max[axis] - centroids.min[axis];
+        // The scale maps the extent to just under `bins`, so the largest
+        // centroid lands in the last bin rather than one past it.
+        (extent > 0.0).then(|| Binning {
+            axis,
+            origin: centroids.min[axis],
+            scale: bins as f32 * (1.0 - f32::EPSILON) / extent,
+            bins,
+        })
+    }
+
+    #[inline]
+    pub(crate) fn bin(&self, centroid: Vec3A) -> usize {
+        (((centroid[self.axis] - self.origin) * self.scale) as usize).min(self.bins - 1)
+    }
+}
+
+#[derive(Clone, Copy)]
+pub(crate) struct Bin {
+    pub(crate) bounds: Aabb,
+    pub(crate) count: u32,
+}
+
+pub(crate) const EMPTY_BIN: Bin = Bin {
+    bounds: Aabb::EMPTY,
+    count: 0,
+};
+
+/// Counts and bounds per bin on each binnable axis.
+#[derive(Clone)]
+pub(crate) struct Bins {
+    pub(crate) per_axis: [[Bin; MAX_BINS]; 3],
+}
+
+impl Bins {
+    fn empty() -> Box<Bins> {
+        Box::new(Bins {
+            per_axis: [[EMPTY_BIN; MAX_BINS]; 3],
+        })
+    }
+
+    /// Bin `prims` (in parallel when there are many).
+    pub(crate) fn of(prims: &[Prim], binnings: &[Option<Binning>; 3]) -> Box<Bins> {
+        if prims.len() > PARALLEL_THRESHOLD {
+            prims
+                .par_chunks(PARALLEL_THRESHOLD / 4)
+                .map(|chunk| {
+                    let mut bins = Bins::empty();
+                    bins.add(binnings, chunk);
+                    bins
+                })
+                .reduce(Bins::empty, Bins::merge)
+        } else {
+            let mut bins = Bins::empty();
+            bins.add(binnings, prims);
+            bins
+        }
+    }
+
+    fn add(&mut self, binnings: &[Option<Binning>; 3], prims: &[Prim]) {
+        for p in prims {
+            let c = p.centroid();
+            for b in binnings.iter().flatten() {
+                let bin = &mut self.per_axis[b.axis][b.bin(c)];
+                bin.bounds = bin.bounds.union(p.bounds);
+                bin.count += 1;
+            }
+        }
+    }
+
+    fn merge(mut self: Box<Bins>, other: Box<Bins>) -> Box<Bins> {
+        for (mine, theirs) in self.per_axis.iter_mut().zip(other.per_axis.iter()) {
+            for (a, b) in mine.iter_mut().zip(theirs) {
+                a.bounds = a.bounds.union(b.bounds);
+                a.count += b.count;
+            }
+        }
+        self
+    }
+}
+
+/// The best binned split: the primitives in bins `..=last_left_bin` go left.
+#[derive(Clone, Copy, Debug)]
+struct Split {
+    binning: Binning,
+    last_left_bin: usize,
+    cost: f32,
+}
+
+fn best_split(prims: &[Prim], bounds: &Aabb, centroids: &Aabb, config: &SahConfig) -> Option<Split> {
+    let binnings = [0, 1, 2].map(|axis| Binning::new(centroids, axis, config.bins));
+    if binnings.iter().all(Option::is_none) {
+        return None;
+    }
+    let bins = Bins::of(prims, &binnings);
+    let parent_area = bounds.half_area();
+    let mut best: Option<Split> = None;
+    for binning in binnings.iter().flatten() {
+        let row = &bins.per_axis[binning.axis][..binning.bins];
+        // right_cost[i]: area × count of bins i.. (the right side of split i).
+        let mut right_cost = [0.0f32; MAX_BINS];
+        let mut acc = EMPTY_BIN;
+        for i in (1..row.len()).rev() {
+            acc.bounds = acc.bounds.union(row[i].bounds);
+            acc.count += row[i].count;
+            right_cost[i] = if acc.count == 0 {
+                f32::NAN
+            } else {
+                acc.bounds.half_area() * acc.count as f32
+            };
+        }
+        let mut left = EMPTY_BIN;
+        for i in 0..row.len() - 1 {
+            left.bounds = left.bounds.union(row[i].bounds);
+            left.count += row[i].count;
+            let right = right_cost[i + 1];
+            if left.count == 0 || right.is_nan() {
+                continue;
+            }
+            let cost = config.traversal_cost
+                + config.triangle_cost * (left.bounds.half_area() * left.count as f32 + right)
+                    / parent_area.max(f32::MIN_POSITIVE);
+            if best.is_none_or(|b| cost < b.cost) {
+                best = Some(Split {
+                    binning: *binning,
+                    last_left_bin: i,
+                    cost,
+                });
+            }
+        }
+    }
+    best
+}
+
+/// Move the primitives for which `goes_left` holds to the front; returns how
+/// many there are. Deterministic, in place.
+pub(crate) fn partition(prims: &mut [Prim], goes_left: impl Fn(&Prim) -> bool) -> usize {
+    let mut first_right = 0;
+    for i in 0..prims.len() {
+        if goes_left(&prims[i]) {
+            prims.swap(i, first_right);
+            first_right += 1;
+        }
+    }
+    first_right
+}
+
+/// Split at the centroid median of the widest centroid axis (by input order
+/// where all centroids coincide): both halves get at most `⌈n/2⌉` triangles,
+/// which is what keeps the depth bound.
+pub(crate) fn median_split(prims: &mut [Prim], centroids: &Aabb) -> (usize, Axis) {
+    let extent = centroids.max - centroids.min;
+    let axis = extent.max_position();
+    let mid = prims.len() / 2;
+    if extent[axis] > 0.0 {
+        prims.select_nth_unstable_by(mid, |a, b| {
+            a.centroid()[axis]
+                .total_cmp(&b.centroid()[axis])
+                .then(a.index.cmp(&b.index))
+        });
+    }
+    (mid, Axis::from_index(axis).unwrap_or(Axis::X))
+}
+
+pub(crate) fn build_node(prims: &mut [Prim], start: u32, level: usize, config: &SahConfig) -> BuildNode {
+    let (bounds, centroids) = bounds_of(prims);
+    let n = prims.len();
+    let leaf = BuildNode::Leaf {
+        bounds,
+        start,
+        count: n as u32,
+    };
+    let fits_in_leaf = n <= config.max_leaf_size as usize;
+    if n == 1 || level >= config.max_depth {
+        return leaf;
+    }
+    // Invariant (checked at the root by `prepare`): levels_needed(n) is at
+    // most the levels left below this node. With no slack left, only a
+    // halving split keeps it for the children.
+    let balanced = levels_needed(n, config.max_leaf_size) >= config.max_depth - level;
+    let (mid, axis) = if balanced {
+        if fits_in_leaf {
+            return leaf;
+        }
+        median_split(prims, &centroids)
+    } else {
+        match best_split(prims, &bounds, &centroids, config) {
+            Some(split) if !(fits_in_leaf && config.triangle_cost * n as f32 <= split.cost) => {
+                let binning = split.binning;
+                let mid = partition(prims, |p| binning.bin(p.centroid()) <= split.last_left_bin);
+                (mid, Axis::from_index(binning.axis).unwrap_or(Axis::X))
+            }
+            _ if fits_in_leaf => return leaf,
+            // All centroids coincide and the node is too big for a leaf.
+            _ => median_split(prims, &centroids),
+        }
+    };
+    let (left, right) = prims.split_at_mut(mid);
+    let right_start = start + mid as u32;
+    let (l, r) = if n > PARALLEL_THRESHOLD {
+        rayon::join(
+            || build_node(left, start, level + 1, config),
+            || build_node(right, right_start, level + 1, config),
+        )
+    } else {
+        (
+            build_node(left, start, level + 1, config),
+            build_node(right, right_start, level + 1, config),
+        )
+    };
+    BuildNode::Inner {
+        bounds,
+        axis,
+        kernel: config.kernel,
+        children: Box::new([l, r]),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn grid_soup(n: usize) -> Vec<Triangle> {
+        (0..n)
+            .map(|i| {
+                let x = (i % 17) as f32;
+                let y = ((i / 17) % 13) as f32;
+                let z = (i / 221) as f32;
+                Triangle::new([x, y, z], [x + 1.0, y, z], [x, y + 1.0, z + 0.5])
+            })
+            .collect()
+    }
+
+    #[test]
+    fn every_triangle_lands_in_exactly_one_leaf() {
+        let input = grid_soup(5000);
+        let bvh = build_sah(&input, &SahConfig::default()).unwrap();
+        let mut seen = vec![false; input.len()];
+        for (i, &src) in bvh.source_index().iter().enumerate() {
+            assert!(!seen[src as usize]);
+            seen[src as usize] = true;
+            assert_eq!(bvh.triangles()[i], input[src as usize]);
+        }
+        assert!(seen.iter().all(|&s| s));
+        assert!(bvh.nodes().iter().all(|n| n.triangle_count() <= 8));
+    }
+
+    #[test]
+    fn depth_limit_is_kept_with_balanced_fallback() {
+        let input = grid_soup(3000);
+        for max_depth in [10, 11, 12, 20] {
+            let config = SahConfig {
+                max_depth,
+                max_leaf_size: 8,
+                ..SahConfig::default()
+            };
+            let bvh = build_sah(&input, &config).unwrap();
+            assert!(bvh.depth() as usize <= max_depth, "depth {} > {max_depth}", bvh.depth());
+            assert!(bvh.nodes().iter().all(|n| n.triangle_count() <= 8));
+        }
+        // 375 leaves of 8 need 9 halvings below the root: 10 levels.
+        let too_shallow = SahConfig {
+            max_depth: 9,
+            ..SahConfig::default()
+        };
+        assert!(matches!(
+            build_sah(&input, &too_shallow),
+            Err(BuildError::DepthTooSmall { .. })
+        ));
+    }
+
+    #[test]
+    fn coincident_triangles_are_split_to_the_leaf_limit() {
+        let t = Triangle::new([0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]);
+        let bvh = build_sah(&vec![t; 100], &SahConfig::default()).unwrap();
+        assert!(bvh.nodes().iter().all(|n| n.triangle_count() <= 8));
+        assert_eq!(bvh.triangles().len(), 100);
+    }
+
+    #[test]
+    fn bad_input_and_parameters_are_errors() {
+        let nan = Triangle::new([f32::NAN, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]);
+        let ok = Triangle::new([0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]);
+        assert!(matches!(
+            build_sah(&[ok, nan], &SahConfig::default()),
+            Err(BuildError::NonFiniteTriangle { index: 1 })
+        ));
+        for config in [
+            SahConfig { bins: 1, ..SahConfig::default() },
+            SahConfig { max_leaf_size: 0, ..SahConfig::default() },
+            SahConfig { max_depth: 0, ..SahConfig::default() },
+            SahConfig { triangle_cost: f32::NAN, ..SahConfig::default() },
+        ] {
+            assert!(matches!(build_sah(&[ok], &config), Err(BuildError::InvalidConfig(_))));
+        }
+        let empty = build_sah(&[], &SahConfig::default()).unwrap();
+        assert!(empty.view().is_empty());
+    }
+
+    #[test]
+    fn build_is_deterministic_across_thread_counts() {
+        let input = grid_soup(40_000);
+        let a = build_sah(&input, &SahConfig::default()).unwrap();
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+        let b = pool.install(|| build_sah(&input, &SahConfig::default())).unwrap();
+        assert_eq!(a.nodes(), b.nodes());
+        assert_eq!(a.source_index(), b.source_index());
+    }
+}

@@ -1,0 +1,488 @@
+//! Stage 3: the greedy, top-down SRDH build (Feltman, Lee & Fatahalian,
+//! "SRDH: Specializing BVH Construction and Traversal Order Using
+//! Representative Shadow Ray Sets", HPG 2012).
+//!
+//! At each node, with its triangles and the representative rays that reach
+//! it, every binned partition (the SAH's candidates) is priced under every
+//! kernel of the kernel set, and the cheapest is kept. The paper's heuristic,
+//! `Σ_r (1−κ̄(r)·H(R,r))·|L| + (1−κ(r)·H(L,r))·|R|`, estimates a child's
+//! subtree by its triangle count, as the SAH does. Decisions made here (each
+//! measured; see `CostModel`):
+//!
+//! - **Which rays count at a node:** the rays that actually *visit* it. At the
+//!   root, every ray that crosses its box; a child receives the rays the
+//!   parent's kernel sends into it (a ray that hit in the first child never
+//!   visits the second) and whose segment crosses the child's box. So a deep
+//!   node is priced by the rays that really reach it, not by all rays.
+//! - **Child terms are gated by the child's box** ([`CostModel::Gated`]): a
+//!   visiting ray pays one box test per child visited, and the child's `|X|`
+//!   only if its segment crosses the candidate child box. Without the gate
+//!   ([`CostModel::Literal`], the formula above verbatim) a ray charges `|X|`
+//!   wherever it goes, which ignores spatial locality and builds worse trees.
+//! - **Rays that hit nothing** still count: they price the partition by which
+//!   child boxes they cross, a ray-sampled SAH.
+//! - **Nodes few or no rays reach:** an SAH prior of `sah_weight`
+//!   pseudo-rays, which cross the node, hit nothing, and cross a child with
+//!   probability proportional to its surface area, is added to every price, so
+//!   a node with few rays leans on the SAH. A node no ray reaches gets a plain
+//!   SAH subtree whose kernels are inherited from the parent.
+//! - **Leaves:** a node becomes a leaf when it fits (`max_leaf_size`) and the
+//!   leaf's price, the triangle tests its rays would make with its triangles
+//!   sorted most-hit first, is no more than the best split's. Leaf triangles
+//!   are stored in that order.
+//!
+//! Pricing all `bins − 1` splits × kernels on an axis takes one pass over the
+//! node's rays plus `O(bins)`: each ray's contribution is a step function of
+//! the split position, accumulated in difference arrays.
+
+use crate::allhits::AllHits;
+use crate::sah::{self, bounds_of, levels_needed, median_split, partition, Binning, Bins, BuildError, Prim, SahConfig, PARALLEL_THRESHOLD};
+use crate::tree::{Aabb, BuildNode, Bvh};
+use rayon::prelude::*;
+use srdh_core::{Axis, Kernel, PreparedRay, Ray, Triangle};
+use std::sync::atomic::{AtomicU32, Ordering};
+
+/// The kernels a build may choose from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum KernelSet {
+    /// Left-first and right-first: the paper found these enough, and they need
+    /// no per-ray work at run time.
+    Lr,
+    /// All four kernels, adding front-to-back and back-to-front.
+    All,
+}
+
+impl KernelSet {
+    /// The kernels of the set.
+    #[must_use]
+    pub fn kernels(self) -> &'static [Kernel] {
+        match self {
+            KernelSet::Lr => &[Kernel::LeftFirst, Kernel::RightFirst],
+            KernelSet::All => &Kernel::ALL,
+        }
+    }
+}
+
+/// How a candidate child's cost for a ray is estimated.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CostModel {
+    /// The paper's formula verbatim: every visiting ray charges `|X|`.
+    Literal,
+    /// A visiting ray pays a box test for the child, and `|X|` only when it
+    /// crosses the child's box.
+    Gated,
+}
+
+/// Parameters of the SRDH build.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SrdhConfig {
+    /// Bins, costs, leaf size and depth limits (shared with the SAH build,
+    /// whose partitions are the candidates here too).
+    pub sah: SahConfig,
+    /// Kernels to choose from at each node.
+    pub kernels: KernelSet,
+    /// How children are priced.
+    pub cost_model: CostModel,
+    /// Pseudo-rays of SAH prior added at every node.
+    pub sah_weight: f64,
+}
+
+impl Default for SrdhConfig {
+    fn default() -> Self {
+        SrdhConfig {
+            sah: SahConfig::default(),
+            kernels: KernelSet::All,
+            cost_model: CostModel::Gated,
+            sah_weight: 1.0,
+        }
+    }
+}
+
+struct Context<'a> {
+    config: &'a SrdhConfig,
+    rays: &'a [PreparedRay],
+    hits: &'a AllHits,
+    /// Input triangle → its current index in the primitive array. Each subtree
+    /// writes only its own triangles' entries, which always stay inside the
+    /// subtree's range, so readers elsewhere can tell "not mine" regardless of
+    /// timing.
+    position: Vec<AtomicU32>,
+}
+
+impl Context<'_> {
+    fn position(&self, triangle: u32) -> usize {
+        self.position[triangle as usize].load(Ordering::Relaxed) as usize
+    }
+
+    fn record_positions(&self, prims: &[Prim], start: u32) {
+        for (i, p) in prims.iter().enumerate() {
+            self.position[p.index as usize].store(start + i as u32, Ordering::Relaxed);
+        }
+    }
+}
+
+/// Build an SRDH tree over `triangles` for the representative `rays`, whose
+/// every hit `hits` records (stage 2, [`AllHits::trace`]).
+///
+/// Deterministic on any number of threads.
+///
+/// # Errors
+/// What [`sah::build_sah`] rejects, and a `hits` that is not of `rays`.
+pub fn build_srdh(triangles: &[Triangle], rays: &[Ray], hits: &AllHits, config: &SrdhConfig) -> Result<Bvh, BuildError> {
+    if hits.ray_count() != rays.len() {
+        return Err(BuildError::InvalidConfig(format!(
+            "the all-hits record has {} rays, the ray set {}",
+            hits.ray_count(),
+            rays.len()
+        )));
+    }
+    if !(config.sah_weight.is_finite() && config.sah_weight >= 0.0) {
+        return Err(BuildError::InvalidConfig(format!(
+            "sah_weight is {}, must be finite and non-negative",
+            config.sah_weight
+        )));
+    }
+    let mut prims = sah::prepare(triangles, &config.sah)?;
+    let ctx = Context {
+        config,
+        rays: &rays.par_iter().map(PreparedRay::new).collect::<Vec<_>>(),
+        hits,
+        position: (0..prims.len() as u32).map(AtomicU32::new).collect(),
+    };
+    let root = if prims.is_empty() {
+        None
+    } else {
+        let (bounds, _) = bounds_of(&prims);
+        let root_rays = (0..rays.len() as u32).filter(|&r| crosses(&ctx.rays[r as usize], &bounds)).collect();
+        Some(build_node(&ctx, &mut prims, 0, 1, root_rays, config.sah.kernel))
+    };
+    let order = prims.iter().map(|p| p.index).collect();
+    Ok(Bvh::from_build_tree(root.as_ref(), triangles, order)?)
+}
+
+fn crosses(ray: &PreparedRay, b: &Aabb) -> bool {
+    b.min.cmple(b.max).all() && ray.hits_box(&b.min.to_array(), &b.max.to_array())
+}
+
+/// The cheapest candidate found at a node.
+#[derive(Clone, Copy, Debug)]
+struct Choice {
+    binning: Binning,
+    last_left_bin: usize,
+    kernel: Kernel,
+    cost: f64,
+}
+
+/// Per split position `i` (left = bins `..=i`), summed over rays:
+/// `a` left visits, `b` left visits that cross the left box, `c` right visits,
+/// `d` right visits that cross the right box. Stored as difference arrays.
+#[derive(Clone)]
+struct Steps {
+    a: Vec<f64>,
+    b: Vec<f64>,
+    c: Vec<f64>,
+    d: Vec<f64>,
+}
+
+impl Steps {
+    fn new(splits: usize) -> Steps {
+        let z = vec![0.0; splits + 1];
+        Steps {
+            a: z.clone(),
+            b: z.clone(),
+            c: z.clone(),
+            d: z,
+        }
+    }
+
+    /// Add 1 on `lo..hi` (clamped to the split range).
+    fn add(v: &mut [f64], lo: usize, hi: usize) {
+        let hi = hi.min(v.len() - 1);
+        if lo < hi {
+            v[lo] += 1.0;
+            v[hi] -= 1.0;
+        }
+    }
+
+    fn integrate(&mut self) {
+        for v in [&mut self.a, &mut self.b, &mut self.c, &mut self.d] {
+            let mut acc = 0.0;
+            for x in v.iter_mut() {
+                acc += *x;
+                *x = acc;
+            }
+        }
+    }
+
+    fn sum(&self, other: &Steps) -> Steps {
+        let add = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(a, b)| a + b).collect();
+        Steps {
+            a: add(&self.a, &other.a),
+            b: add(&self.b, &other.b),
+            c: add(&self.c, &other.c),
+            d: add(&self.d, &other.d),
+        }
+    }
+}
+
+/// Where one ray's step functions change, on one axis.
+struct RaySplitFacts {
+    /// First split whose left box the ray crosses (`splits` if none).
+    first_left_cross: usize,
+    /// One past the last split whose right box the ray crosses (0 if none).
+    right_cross_end: usize,
+    /// Lowest bin holding a triangle the ray hits (`usize::MAX` if none).
+    lowest_hit_bin: usize,
+    /// One past the highest bin holding a hit (0 if none).
+    highest_hit_end: usize,
+}
+
+fn price_splits(ctx: &Context<'_>, prims: &[Prim], start: usize, rays: &[u32], bounds: &Aabb, centroids: &Aabb) -> Option<Choice> {
+    let config = ctx.config;
+    let binnings = [0, 1, 2].map(|axis| Binning::new(centroids, axis, config.sah.bins));
+    if binnings.iter().all(Option::is_none) {
+        return None;
+    }
+    let bins = Bins::of(prims, &binnings);
+    let (cb, cp) = (f64::from(config.sah.traversal_cost), f64::from(config.sah.triangle_cost));
+    let parent_area = f64::from(bounds.half_area()).max(f64::MIN_POSITIVE);
+    let end = start + prims.len();
+    let mut best: Option<Choice> = None;
+    for binning in binnings.iter().flatten() {
+        let row = &bins.per_axis[binning.axis][..binning.bins];
+        let splits = row.len() - 1;
+        // Left boxes grow and right boxes shrink with the split position.
+        let mut left_box = vec![Aabb::EMPTY; splits];
+        let mut left_count = vec![0u32; splits];
+        let mut acc = sah::EMPTY_BIN;
+        for i in 0..splits {
+            acc.bounds = acc.bounds.union(row[i].bounds);
+            acc.count += row[i].count;
+            left_box[i] = acc.bounds;
+            left_count[i] = acc.count;
+        }
+        let mut right_box = vec![Aabb::EMPTY; splits];
+        let mut acc = sah::EMPTY_BIN;
+        for i in (0..splits).rev() {
+            acc.bounds = acc.bounds.union(row[i + 1].bounds);
+            right_box[i] = acc.bounds;
+        }
+        let total = prims.len() as u32;
+        // [left-first, right-first] × [direction positive, negative] on this axis.
+        let mut steps = [[Steps::new(splits), Steps::new(splits)], [Steps::new(splits), Steps::new(splits)]];
+        for &r in rays {
+            let ray = &ctx.rays[r as usize];
+            let mut facts = RaySplitFacts {
+                first_left_cross: left_box.partition_point(|b| !crosses(ray, b)),
+                right_cross_end: right_box.partition_point(|b| crosses(ray, b)),
+                lowest_hit_bin: usize::MAX,
+                highest_hit_end: 0,
+            };
+            for &t in ctx.hits.hits(r as usize) {
+                let p = ctx.position(t);
+                if (start..end).contains(&p) {
+                    let bin = binning.bin(prims[p - start].centroid());
+                    facts.lowest_hit_bin = facts.lowest_hit_bin.min(bin);
+                    facts.highest_hit_end = facts.highest_hit_end.max(bin + 1);
+                }
+            }
+            let negative = (ray.negative_bits() >> binning.axis) & 1;
+            let [lf, rf] = &mut steps;
+            let (lf, rf) = (&mut lf[negative as usize], &mut rf[negative as usize]);
+            let f = &facts;
+            // Left first: the left child is always visited; the right one
+            // unless the left held a hit (i >= lowest_hit_bin).
+            Steps::add(&mut lf.a, 0, splits);
+            Steps::add(&mut lf.b, f.first_left_cross, splits);
+            Steps::add(&mut lf.c, 0, f.lowest_hit_bin);
+            Steps::add(&mut lf.d, 0, f.lowest_hit_bin.min(f.right_cross_end));
+            // Right first: the mirror image. The right child (bins above i)
+            // holds a hit while i is below the highest hit bin, so the left
+            // child is visited from that bin on.
+            let left_visited_from = f.highest_hit_end.saturating_sub(1);
+            Steps::add(&mut rf.c, 0, splits);
+            Steps::add(&mut rf.d, 0, f.right_cross_end);
+            Steps::add(&mut rf.a, left_visited_from, splits);
+            Steps::add(&mut rf.b, left_visited_from.max(f.first_left_cross), splits);
+        }
+        for group in &mut steps {
+            for s in group {
+                s.integrate();
+            }
+        }
+        let [[lf_pos, lf_neg], [rf_pos, rf_neg]] = &steps;
+        for &kernel in config.kernels.kernels() {
+            let s = match kernel {
+                Kernel::LeftFirst => lf_pos.sum(lf_neg),
+                Kernel::RightFirst => rf_pos.sum(rf_neg),
+                Kernel::FrontToBack => lf_pos.sum(rf_neg),
+                Kernel::BackToFront => rf_pos.sum(lf_neg),
+            };
+            for i in 0..splits {
+                let (nl, nr) = (f64::from(left_count[i]), f64::from(total - left_count[i]));
+                if nl == 0.0 || nr == 0.0 {
+                    continue;
+                }
+                let rays_cost = match config.cost_model {
+                    CostModel::Gated => cb * (s.a[i] + s.c[i]) + cp * (nl * s.b[i] + nr * s.d[i]),
+                    CostModel::Literal => cp * (nl * s.a[i] + nr * s.c[i]),
+                };
+                let sah_cost = 2.0 * cb
+                    + cp * (nl * f64::from(left_box[i].half_area()) + nr * f64::from(right_box[i].half_area()))
+                        / parent_area;
+                let cost = rays_cost + config.sah_weight * sah_cost;
+                if best.is_none_or(|b| cost < b.cost) {
+                    best = Some(Choice {
+                        binning: *binning,
+                        last_left_bin: i,
+                        kernel,
+                        cost,
+                    });
+                }
+            }
+        }
+    }
+    best
+}
+
+/// Sort a would-be leaf's triangles most-hit first (by the node's rays) and
+/// price it: the triangle tests its rays would make.
+fn price_leaf(ctx: &Context<'_>, prims: &mut [Prim], start: usize, rays: &[u32]) -> f64 {
+    let end = start + prims.len();
+    let mut frequency = vec![0u32; prims.len()];
+    for &r in rays {
+        for &t in ctx.hits.hits(r as usize) {
+            let p = ctx.position(t);
+            if (start..end).contains(&p) {
+                frequency[p - start] += 1;
+            }
+        }
+    }
+    let mut keyed: Vec<(u32, Prim)> = frequency.into_iter().zip(prims.iter().copied()).collect();
+    keyed.sort_by(|(fa, a), (fb, b)| fb.cmp(fa).then(a.index.cmp(&b.index)));
+    for (slot, (_, p)) in prims.iter_mut().zip(keyed) {
+        *slot = p;
+    }
+    ctx.record_positions(prims, start as u32);
+    let cp = f64::from(ctx.config.sah.triangle_cost);
+    let n = prims.len();
+    let tests: usize = rays
+        .iter()
+        .map(|&r| {
+            ctx.hits
+                .hits(r as usize)
+                .iter()
+                .map(|&t| ctx.position(t))
+                .filter(|p| (start..end).contains(p))
+                .map(|p| p - start + 1)
+                .min()
+                .unwrap_or(n)
+        })
+        .sum();
+    cp * tests as f64 + ctx.config.sah_weight * cp * n as f64
+}
+
+/// Split `rays` (visiting and crossing the parent) into the rays that visit
+/// and cross each child under `kernel`.
+fn route_rays(
+    ctx: &Context<'_>,
+    rays: &[u32],
+    parent_start: usize,
+    mid: usize,
+    end: usize,
+    boxes: [&Aabb; 2],
+    axis: Axis,
+    kernel: Kernel,
+) -> [Vec<u32>; 2] {
+    let mut out = [Vec::new(), Vec::new()];
+    for &r in rays {
+        let ray = &ctx.rays[r as usize];
+        let (mut hit_left, mut hit_right) = (false, false);
+        for &t in ctx.hits.hits(r as usize) {
+            let p = ctx.position(t);
+            hit_left |= (parent_start..mid).contains(&p);
+            hit_right |= (mid..end).contains(&p);
+        }
+        let right_first = kernel.right_first((ray.negative_bits() >> axis.index()) & 1 != 0);
+        let visits = [!(right_first && hit_right), !(!right_first && hit_left)];
+        for side in 0..2 {
+            if visits[side] && crosses(ray, boxes[side]) {
+                out[side].push(r);
+            }
+        }
+    }
+    out
+}
+
+fn leaf(prims: &[Prim], start: u32, bounds: Aabb) -> BuildNode {
+    BuildNode::Leaf {
+        bounds,
+        start,
+        count: prims.len() as u32,
+    }
+}
+
+fn build_node(ctx: &Context<'_>, prims: &mut [Prim], start: u32, level: usize, rays: Vec<u32>, inherited: Kernel) -> BuildNode {
+    let config = &ctx.config.sah;
+    if rays.is_empty() {
+        // No representative ray reaches this subtree: the SAH is all we know.
+        let sah_config = SahConfig {
+            kernel: inherited,
+            ..*config
+        };
+        return sah::build_node(prims, start, level, &sah_config);
+    }
+    let (bounds, centroids) = bounds_of(prims);
+    let n = prims.len();
+    let fits = n <= config.max_leaf_size as usize;
+    if n == 1 || level >= config.max_depth {
+        price_leaf(ctx, prims, start as usize, &rays);
+        return leaf(prims, start, bounds);
+    }
+    // The same depth guarantee as the SAH build: with no slack left, halve.
+    let balanced = levels_needed(n, config.max_leaf_size) >= config.max_depth - level;
+    let choice = if balanced { None } else { price_splits(ctx, prims, start as usize, &rays, &bounds, &centroids) };
+    let (mid, axis, kernel) = match choice {
+        Some(choice) => {
+            if fits && price_leaf(ctx, prims, start as usize, &rays) <= choice.cost {
+                return leaf(prims, start, bounds);
+            }
+            let b = choice.binning;
+            let mid = partition(prims, |p| b.bin(p.centroid()) <= choice.last_left_bin);
+            (mid, Axis::from_index(b.axis).unwrap_or(Axis::X), choice.kernel)
+        }
+        None if fits => {
+            price_leaf(ctx, prims, start as usize, &rays);
+            return leaf(prims, start, bounds);
+        }
+        None => {
+            let (mid, axis) = median_split(prims, &centroids);
+            (mid, axis, inherited)
+        }
+    };
+    ctx.record_positions(prims, start);
+    let (left, right) = prims.split_at_mut(mid);
+    let (left_bounds, _) = bounds_of(left);
+    let (right_bounds, _) = bounds_of(right);
+    let s = start as usize;
+    let [left_rays, right_rays] = route_rays(ctx, &rays, s, s + mid, s + n, [&left_bounds, &right_bounds], axis, kernel);
+    drop(rays);
+    let right_start = start + mid as u32;
+    let (l, r) = if n > PARALLEL_THRESHOLD {
+        rayon::join(
+            || build_node(ctx, left, start, level + 1, left_rays, kernel),
+            || build_node(ctx, right, right_start, level + 1, right_rays, kernel),
+        )
+    } else {
+        (
+            build_node(ctx, left, start, level + 1, left_rays, kernel),
+            build_node(ctx, right, right_start, level + 1, right_rays, kernel),
+        )
+    };
+    BuildNode::Inner {
+        bounds,
+        axis,
+        kernel,
+        children: Box::new([l, r]),
+    }
+}

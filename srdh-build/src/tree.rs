@@ -1,0 +1,213 @@
+//! The builders' common output: a binary tree over a permutation of the input
+//! triangles, flattened into the core's pair-preorder node array.
+
+use bytemuck::Zeroable;
+use glam::Vec3A;
+use srdh_core::{Axis, BvhView, Kernel, Node, Triangle, TreeError};
+
+/// An axis-aligned box.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Aabb {
+    /// Lower corner.
+    pub min: Vec3A,
+    /// Upper corner.
+    pub max: Vec3A,
+}
+
+impl Aabb {
+    /// The empty box: the identity of [`Aabb::union`].
+    pub const EMPTY: Aabb = Aabb {
+        min: Vec3A::splat(f32::INFINITY),
+        max: Vec3A::splat(f32::NEG_INFINITY),
+    };
+
+    /// The bounds of one triangle.
+    #[inline]
+    #[must_use]
+    pub fn of_triangle(t: &Triangle) -> Aabb {
+        Aabb {
+            min: Vec3A::from_array(t.min()),
+            max: Vec3A::from_array(t.max()),
+        }
+    }
+
+    /// The smallest box holding both.
+    #[inline]
+    #[must_use]
+    pub fn union(self, other: Aabb) -> Aabb {
+        Aabb {
+            min: self.min.min(other.min),
+            max: self.max.max(other.max),
+        }
+    }
+
+    /// The smallest box holding `self` and `p`.
+    #[inline]
+    #[must_use]
+    pub fn grow(self, p: Vec3A) -> Aabb {
+        Aabb {
+            min: self.min.min(p),
+            max: self.max.max(p),
+        }
+    }
+
+    /// Half the surface area (0 for an empty or flat-and-thin box); SAH only
+    /// ever uses ratios of areas, so the factor 2 is dropped.
+    #[inline]
+    #[must_use]
+    pub fn half_area(&self) -> f32 {
+        let d = (self.max - self.min).max(Vec3A::ZERO);
+        d.x * d.y + d.y * d.z + d.z * d.x
+    }
+
+    /// The centre.
+    #[inline]
+    #[must_use]
+    pub fn center(&self) -> Vec3A {
+        (self.min + self.max) * 0.5
+    }
+}
+
+/// A node of a tree under construction. Leaves refer to a range of the
+/// builder's triangle permutation; flattening in preorder keeps those ranges
+/// consecutive, which is the order the core requires.
+#[derive(Debug)]
+pub enum BuildNode {
+    /// Triangles `start .. start + count` of the permutation.
+    Leaf {
+        /// Bounds of the triangles.
+        bounds: Aabb,
+        /// First position in the permutation.
+        start: u32,
+        /// Number of triangles (at least 1).
+        count: u32,
+    },
+    /// Two children; `children[0]` is the low side of `axis`.
+    Inner {
+        /// Union of the children's bounds.
+        bounds: Aabb,
+        /// The split axis.
+        axis: Axis,
+        /// The traversal kernel.
+        kernel: Kernel,
+        /// Left (low side) and right child.
+        children: Box<[BuildNode; 2]>,
+    },
+}
+
+impl BuildNode {
+    /// The node's bounds.
+    #[must_use]
+    pub fn bounds(&self) -> Aabb {
+        match self {
+            BuildNode::Leaf { bounds, .. } | BuildNode::Inner { bounds, .. } => *bounds,
+        }
+    }
+}
+
+/// A finished tree, owned, with its invariants proven: what the builders
+/// return and what a blob is written from.
+#[derive(Clone, Debug)]
+pub struct Bvh {
+    nodes: Vec<Node>,
+    triangles: Vec<Triangle>,
+    source_index: Vec<u32>,
+    depth: u32,
+}
+
+impl Bvh {
+    /// A tree from arrays in the core's layout; `source_index[i]` is the input
+    /// position of `triangles[i]`.
+    ///
+    /// # Errors
+    /// The first invariant the arrays break.
+    pub fn new(nodes: Vec<Node>, triangles: Vec<Triangle>, source_index: Vec<u32>) -> Result<Bvh, TreeError> {
+        let depth = BvhView::new(&nodes, &triangles)?.depth();
+        Ok(Bvh {
+            nodes,
+            triangles,
+            source_index,
+            depth,
+        })
+    }
+
+    /// Flatten a build tree over `input` triangles, permuted by `order`
+    /// (`order[i]` is the input index of the i-th triangle in leaf order).
+    ///
+    /// # Errors
+    /// The first invariant the result breaks (a builder bug, or a tree deeper
+    /// than [`srdh_core::MAX_DEPTH`]).
+    pub fn from_build_tree(root: Option<&BuildNode>, input: &[Triangle], order: Vec<u32>) -> Result<Bvh, TreeError> {
+        let mut nodes = Vec::new();
+        if let Some(root) = root {
+            nodes.push(Node::zeroed());
+            flatten(root, 0, &mut nodes);
+        }
+        let triangles = order.iter().map(|&i| input[i as usize]).collect();
+        Bvh::new(nodes, triangles, order)
+    }
+
+    /// The validated view that traversal takes.
+    #[must_use]
+    pub fn view(&self) -> BvhView<'_> {
+        // SAFETY: the arrays are private and were validated in `Bvh::new`;
+        // the only mutation, `set_kernels`, changes kernel bits of inner
+        // nodes, which every value of keeps valid.
+        unsafe { BvhView::new_unchecked(&self.nodes, &self.triangles, self.depth) }
+    }
+
+    /// The nodes, root first.
+    #[must_use]
+    pub fn nodes(&self) -> &[Node] {
+        &self.nodes
+    }
+
+    /// The triangles in leaf order.
+    #[must_use]
+    pub fn triangles(&self) -> &[Triangle] {
+        &self.triangles
+    }
+
+    /// `source_index()[i]`: the input position of `triangles()[i]`.
+    #[must_use]
+    pub fn source_index(&self) -> &[u32] {
+        &self.source_index
+    }
+
+    /// Levels of the tree.
+    #[must_use]
+    pub fn depth(&self) -> u32 {
+        self.depth
+    }
+
+    /// Replace every inner node's kernel by `kernel(node_index, node)`.
+    pub fn set_kernels(&mut self, mut kernel: impl FnMut(usize, &Node) -> Kernel) {
+        for (i, node) in self.nodes.iter_mut().enumerate() {
+            if !node.is_leaf() {
+                *node = node.with_kernel(kernel(i, node));
+            }
+        }
+    }
+}
+
+/// Write `node` at `slot` and its subtree after it, pairs in preorder.
+fn flatten(node: &BuildNode, slot: usize, nodes: &mut Vec<Node>) {
+    match node {
+        BuildNode::Leaf { bounds, start, count } => {
+            nodes[slot] = Node::leaf(bounds.min.to_array(), bounds.max.to_array(), *start, *count);
+        }
+        BuildNode::Inner {
+            bounds,
+            axis,
+            kernel,
+            children,
+        } => {
+            let pair = nodes.len();
+            nodes.push(Node::zeroed());
+            nodes.push(Node::zeroed());
+            nodes[slot] = Node::inner(bounds.min.to_array(), bounds.max.to_array(), pair as u32, *axis, *kernel);
+            flatten(&children[0], pair, nodes);
+            flatten(&children[1], pair + 1, nodes);
+        }
+    }
+}
