@@ -153,7 +153,11 @@ impl Solver<'_> {
                     crosses_child[side][j] = true;
                     child_cross[side].push(r);
                     // Side 0 is skipped when the right child goes first and hits.
-                    let skipped = if side == 0 { right_first && hit(1, r) } else { !right_first && hit(0, r) };
+                    let skipped = if side == 0 {
+                        right_first && hit(1, r)
+                    } else {
+                        !right_first && hit(0, r)
+                    };
                     child_visits[side].push(visits[j] && !skipped);
                 }
             }
@@ -212,16 +216,30 @@ impl Solver<'_> {
                 self.kernels[node_index as usize].store(kernel as u8, Ordering::Relaxed);
             }
         }
-        cross.iter().enumerate().map(|(j, &r)| cost_with(kernel, j, r)).collect()
+        cross
+            .iter()
+            .enumerate()
+            .map(|(j, &r)| cost_with(kernel, j, r))
+            .collect()
     }
 }
 
-fn solver<'a>(bvh: &'a Bvh, rays: &'a [PreparedRay], hits: &AllHits, set: Option<KernelSet>, costs: Costs) -> Solver<'a> {
+fn solver<'a>(
+    bvh: &'a Bvh,
+    rays: &'a [PreparedRay],
+    hits: &AllHits,
+    set: Option<KernelSet>,
+    costs: Costs,
+) -> Solver<'a> {
     Solver {
         nodes: bvh.nodes(),
         rays,
         index: HitIndex::new(bvh, hits),
-        kernels: bvh.nodes().iter().map(|n| AtomicU8::new(n.kernel() as u8)).collect(),
+        kernels: bvh
+            .nodes()
+            .iter()
+            .map(|n| AtomicU8::new(n.kernel() as u8))
+            .collect(),
         set,
         costs,
     }
@@ -244,7 +262,14 @@ fn root_rays(bvh: &Bvh, rays: &[PreparedRay]) -> Vec<u32> {
 /// kernel is chosen knowing its subtrees' costs under their chosen kernels,
 /// weighted by the rays that visit it under the kernels of the previous
 /// pass. `passes` rounds (2 is plenty; each is one sweep).
-pub fn choose_kernels(bvh: &mut Bvh, rays: &[Ray], hits: &AllHits, set: KernelSet, costs: Costs, passes: usize) {
+pub fn choose_kernels(
+    bvh: &mut Bvh,
+    rays: &[Ray],
+    hits: &AllHits,
+    set: KernelSet,
+    costs: Costs,
+    passes: usize,
+) {
     let prepared: Vec<PreparedRay> = rays.par_iter().map(PreparedRay::new).collect();
     for _ in 0..passes {
         let chosen: Vec<Kernel> = {
@@ -267,10 +292,20 @@ pub fn model_costs(bvh: &Bvh, rays: &[Ray], hits: &AllHits, costs: Costs) -> Vec
     let s = solver(bvh, &prepared, hits, None, costs);
     let cross = root_rays(bvh, &prepared);
     let visits = vec![true; cross.len()];
-    let crossing = if bvh.nodes().is_empty() { Vec::new() } else { s.solve(0, &cross, &visits) };
+    let crossing = if bvh.nodes().is_empty() {
+        Vec::new()
+    } else {
+        s.solve(0, &cross, &visits)
+    };
     let mut out: Vec<f64> = prepared
         .iter()
-        .map(|r| if r.is_traceable() && !bvh.nodes().is_empty() { costs.box_test } else { 0.0 })
+        .map(|r| {
+            if r.is_traceable() && !bvh.nodes().is_empty() {
+                costs.box_test
+            } else {
+                0.0
+            }
+        })
         .collect();
     for (&r, c) in cross.iter().zip(crossing) {
         out[r as usize] = c;
@@ -330,7 +365,13 @@ mod tests {
         let tris = (0..n)
             .map(|_| {
                 let c = [next() * 10.0, next() * 10.0, next() * 10.0];
-                let mut v = |c: [f32; 3], s: f32| [c[0] + s * (next() - 0.5), c[1] + s * (next() - 0.5), c[2] + s * (next() - 0.5)];
+                let mut v = |c: [f32; 3], s: f32| {
+                    [
+                        c[0] + s * (next() - 0.5),
+                        c[1] + s * (next() - 0.5),
+                        c[2] + s * (next() - 0.5),
+                    ]
+                };
                 Triangle::new(v(c, 2.0), v(c, 2.0), v(c, 2.0))
             })
             .collect();
@@ -347,7 +388,14 @@ mod tests {
     #[test]
     fn cost_model_equals_the_tests_the_traversal_makes() {
         let (tris, rays) = scene(7, 600, 400);
-        let mut bvh = build_sah(&tris, &SahConfig { max_leaf_size: 4, ..SahConfig::default() }).unwrap();
+        let mut bvh = build_sah(
+            &tris,
+            &SahConfig {
+                max_leaf_size: 4,
+                ..SahConfig::default()
+            },
+        )
+        .unwrap();
         // Mixed kernels, so every kernel's formula is exercised.
         bvh.set_kernels(|i, _| Kernel::ALL[(i * 7 + i / 3) % 4]);
         let hits = AllHits::trace(&bvh, &rays);
@@ -377,7 +425,10 @@ mod tests {
         assert!(after <= before, "{after} > {before}");
         // And the oracle bounds every kernel assignment from below.
         let oracle: u64 = rays.iter().map(|r| oracle_stats(&bvh, r)).map(|s| s.nodes).sum();
-        let nodes: u64 = rays.iter().map(|r| occluded_counted(&bvh.view(), r).1.nodes).sum();
+        let nodes: u64 = rays
+            .iter()
+            .map(|r| occluded_counted(&bvh.view(), r).1.nodes)
+            .sum();
         assert!(oracle <= nodes);
     }
 }

@@ -5,15 +5,15 @@
 //! writing blobs that `srdh-core` maps and traces.
 #![warn(missing_docs)]
 
-pub mod scene;
-pub mod demo;
+pub mod allhits;
 pub mod atomic;
-pub mod rayfile;
 pub mod blob;
 pub mod closest;
+pub mod demo;
 pub mod eval;
-pub mod sah;
-pub mod tree;
-pub mod allhits;
 pub mod kernels;
+pub mod rayfile;
+pub mod sah;
+pub mod scene;
 pub mod srdh;
+pub mod tree;

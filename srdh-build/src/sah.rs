@@ -5,7 +5,7 @@
 use crate::tree::{Aabb, BuildNode, Bvh};
 use glam::Vec3A;
 use rayon::prelude::*;
-use srdh_core::{Axis, Kernel, Triangle, TreeError, MAX_DEPTH, MAX_LEAF_TRIANGLES, MAX_TRIANGLES};
+use srdh_core::{Axis, Kernel, TreeError, Triangle, MAX_DEPTH, MAX_LEAF_TRIANGLES, MAX_TRIANGLES};
 
 /// Most bins per axis a build may use.
 pub const MAX_BINS: usize = 256;
@@ -461,7 +461,11 @@ mod tests {
                 ..SahConfig::default()
             };
             let bvh = build_sah(&input, &config).unwrap();
-            assert!(bvh.depth() as usize <= max_depth, "depth {} > {max_depth}", bvh.depth());
+            assert!(
+                bvh.depth() as usize <= max_depth,
+                "depth {} > {max_depth}",
+                bvh.depth()
+            );
             assert!(bvh.nodes().iter().all(|n| n.triangle_count() <= 8));
         }
         // 375 leaves of 8 need 9 halvings below the root: 10 levels.
@@ -492,12 +496,27 @@ mod tests {
             Err(BuildError::NonFiniteTriangle { index: 1 })
         ));
         for config in [
-            SahConfig { bins: 1, ..SahConfig::default() },
-            SahConfig { max_leaf_size: 0, ..SahConfig::default() },
-            SahConfig { max_depth: 0, ..SahConfig::default() },
-            SahConfig { triangle_cost: f32::NAN, ..SahConfig::default() },
+            SahConfig {
+                bins: 1,
+                ..SahConfig::default()
+            },
+            SahConfig {
+                max_leaf_size: 0,
+                ..SahConfig::default()
+            },
+            SahConfig {
+                max_depth: 0,
+                ..SahConfig::default()
+            },
+            SahConfig {
+                triangle_cost: f32::NAN,
+                ..SahConfig::default()
+            },
         ] {
-            assert!(matches!(build_sah(&[ok], &config), Err(BuildError::InvalidConfig(_))));
+            assert!(matches!(
+                build_sah(&[ok], &config),
+                Err(BuildError::InvalidConfig(_))
+            ));
         }
         let empty = build_sah(&[], &SahConfig::default()).unwrap();
         assert!(empty.view().is_empty());

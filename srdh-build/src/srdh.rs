@@ -36,10 +36,14 @@
 //! the split position, accumulated in difference arrays.
 
 use crate::allhits::AllHits;
-use crate::sah::{self, bounds_of, levels_needed, median_split, partition, Binning, Bins, BuildError, Prim, SahConfig, PARALLEL_THRESHOLD};
+use crate::sah::{
+    self, bounds_of, levels_needed, median_split, partition, Binning, Bins, BuildError, Prim, SahConfig,
+    PARALLEL_THRESHOLD,
+};
 use crate::tree::{Aabb, BuildNode, Bvh};
 use rayon::prelude::*;
 use srdh_core::{Axis, Kernel, PreparedRay, Ray, Triangle};
+use std::ops::Range;
 use std::sync::atomic::{AtomicU32, Ordering};
 
 /// The kernels a build may choose from.
@@ -128,7 +132,12 @@ impl Context<'_> {
 ///
 /// # Errors
 /// What [`sah::build_sah`] rejects, and a `hits` that is not of `rays`.
-pub fn build_srdh(triangles: &[Triangle], rays: &[Ray], hits: &AllHits, config: &SrdhConfig) -> Result<Bvh, BuildError> {
+pub fn build_srdh(
+    triangles: &[Triangle],
+    rays: &[Ray],
+    hits: &AllHits,
+    config: &SrdhConfig,
+) -> Result<Bvh, BuildError> {
     if hits.ray_count() != rays.len() {
         return Err(BuildError::InvalidConfig(format!(
             "the all-hits record has {} rays, the ray set {}",
@@ -153,7 +162,9 @@ pub fn build_srdh(triangles: &[Triangle], rays: &[Ray], hits: &AllHits, config: 
         None
     } else {
         let (bounds, _) = bounds_of(&prims);
-        let root_rays = (0..rays.len() as u32).filter(|&r| crosses(&ctx.rays[r as usize], &bounds)).collect();
+        let root_rays = (0..rays.len() as u32)
+            .filter(|&r| crosses(&ctx.rays[r as usize], &bounds))
+            .collect();
         Some(build_node(&ctx, &mut prims, 0, 1, root_rays, config.sah.kernel))
     };
     let order = prims.iter().map(|p| p.index).collect();
@@ -237,14 +248,24 @@ struct RaySplitFacts {
     highest_hit_end: usize,
 }
 
-fn price_splits(ctx: &Context<'_>, prims: &[Prim], start: usize, rays: &[u32], bounds: &Aabb, centroids: &Aabb) -> Option<Choice> {
+fn price_splits(
+    ctx: &Context<'_>,
+    prims: &[Prim],
+    start: usize,
+    rays: &[u32],
+    bounds: &Aabb,
+    centroids: &Aabb,
+) -> Option<Choice> {
     let config = ctx.config;
     let binnings = [0, 1, 2].map(|axis| Binning::new(centroids, axis, config.sah.bins));
     if binnings.iter().all(Option::is_none) {
         return None;
     }
     let bins = Bins::of(prims, &binnings);
-    let (cb, cp) = (f64::from(config.sah.traversal_cost), f64::from(config.sah.triangle_cost));
+    let (cb, cp) = (
+        f64::from(config.sah.traversal_cost),
+        f64::from(config.sah.triangle_cost),
+    );
     let parent_area = f64::from(bounds.half_area()).max(f64::MIN_POSITIVE);
     let end = start + prims.len();
     let mut best: Option<Choice> = None;
@@ -269,7 +290,10 @@ fn price_splits(ctx: &Context<'_>, prims: &[Prim], start: usize, rays: &[u32], b
         }
         let total = prims.len() as u32;
         // [left-first, right-first] × [direction positive, negative] on this axis.
-        let mut steps = [[Steps::new(splits), Steps::new(splits)], [Steps::new(splits), Steps::new(splits)]];
+        let mut steps = [
+            [Steps::new(splits), Steps::new(splits)],
+            [Steps::new(splits), Steps::new(splits)],
+        ];
         for &r in rays {
             let ray = &ctx.rays[r as usize];
             let mut facts = RaySplitFacts {
@@ -328,7 +352,8 @@ fn price_splits(ctx: &Context<'_>, prims: &[Prim], start: usize, rays: &[u32], b
                     CostModel::Literal => cp * (nl * s.a[i] + nr * s.c[i]),
                 };
                 let sah_cost = 2.0 * cb
-                    + cp * (nl * f64::from(left_box[i].half_area()) + nr * f64::from(right_box[i].half_area()))
+                    + cp * (nl * f64::from(left_box[i].half_area())
+                        + nr * f64::from(right_box[i].half_area()))
                         / parent_area;
                 let cost = rays_cost + config.sah_weight * sah_cost;
                 if best.is_none_or(|b| cost < b.cost) {
@@ -387,9 +412,7 @@ fn price_leaf(ctx: &Context<'_>, prims: &mut [Prim], start: usize, rays: &[u32])
 fn route_rays(
     ctx: &Context<'_>,
     rays: &[u32],
-    parent_start: usize,
-    mid: usize,
-    end: usize,
+    children: [Range<usize>; 2],
     boxes: [&Aabb; 2],
     axis: Axis,
     kernel: Kernel,
@@ -400,11 +423,14 @@ fn route_rays(
         let (mut hit_left, mut hit_right) = (false, false);
         for &t in ctx.hits.hits(r as usize) {
             let p = ctx.position(t);
-            hit_left |= (parent_start..mid).contains(&p);
-            hit_right |= (mid..end).contains(&p);
+            hit_left |= children[0].contains(&p);
+            hit_right |= children[1].contains(&p);
         }
         let right_first = kernel.right_first((ray.negative_bits() >> axis.index()) & 1 != 0);
-        let visits = [!(right_first && hit_right), !(!right_first && hit_left)];
+        // A child is skipped when the other one goes first and holds a hit.
+        let skip_left = right_first && hit_right;
+        let skip_right = !right_first && hit_left;
+        let visits = [!skip_left, !skip_right];
         for side in 0..2 {
             if visits[side] && crosses(ray, boxes[side]) {
                 out[side].push(r);
@@ -422,7 +448,14 @@ fn leaf(prims: &[Prim], start: u32, bounds: Aabb) -> BuildNode {
     }
 }
 
-fn build_node(ctx: &Context<'_>, prims: &mut [Prim], start: u32, level: usize, rays: Vec<u32>, inherited: Kernel) -> BuildNode {
+fn build_node(
+    ctx: &Context<'_>,
+    prims: &mut [Prim],
+    start: u32,
+    level: usize,
+    rays: Vec<u32>,
+    inherited: Kernel,
+) -> BuildNode {
     let config = &ctx.config.sah;
     if rays.is_empty() {
         // No representative ray reaches this subtree: the SAH is all we know.
@@ -441,7 +474,11 @@ fn build_node(ctx: &Context<'_>, prims: &mut [Prim], start: u32, level: usize, r
     }
     // The same depth guarantee as the SAH build: with no slack left, halve.
     let balanced = levels_needed(n, config.max_leaf_size) >= config.max_depth - level;
-    let choice = if balanced { None } else { price_splits(ctx, prims, start as usize, &rays, &bounds, &centroids) };
+    let choice = if balanced {
+        None
+    } else {
+        price_splits(ctx, prims, start as usize, &rays, &bounds, &centroids)
+    };
     let (mid, axis, kernel) = match choice {
         Some(choice) => {
             if fits && price_leaf(ctx, prims, start as usize, &rays) <= choice.cost {
@@ -465,7 +502,14 @@ fn build_node(ctx: &Context<'_>, prims: &mut [Prim], start: u32, level: usize, r
     let (left_bounds, _) = bounds_of(left);
     let (right_bounds, _) = bounds_of(right);
     let s = start as usize;
-    let [left_rays, right_rays] = route_rays(ctx, &rays, s, s + mid, s + n, [&left_bounds, &right_bounds], axis, kernel);
+    let [left_rays, right_rays] = route_rays(
+        ctx,
+        &rays,
+        [s..s + mid, s + mid..s + n],
+        [&left_bounds, &right_bounds],
+        axis,
+        kernel,
+    );
     drop(rays);
     let right_start = start + mid as u32;
     let (l, r) = if n > PARALLEL_THRESHOLD {

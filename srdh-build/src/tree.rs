@@ -3,7 +3,7 @@
 
 use bytemuck::Zeroable;
 use glam::Vec3A;
-use srdh_core::{Axis, BvhView, Kernel, Node, Triangle, TreeError};
+use srdh_core::{Axis, BvhView, Kernel, Node, TreeError, Triangle};
 
 /// An axis-aligned box.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -137,7 +137,11 @@ impl Bvh {
     /// # Errors
     /// The first invariant the result breaks (a builder bug, or a tree deeper
     /// than [`srdh_core::MAX_DEPTH`]).
-    pub fn from_build_tree(root: Option<&BuildNode>, input: &[Triangle], order: Vec<u32>) -> Result<Bvh, TreeError> {
+    pub fn from_build_tree(
+        root: Option<&BuildNode>,
+        input: &[Triangle],
+        order: Vec<u32>,
+    ) -> Result<Bvh, TreeError> {
         let mut nodes = Vec::new();
         if let Some(root) = root {
             nodes.push(Node::zeroed());
@@ -205,7 +209,13 @@ fn flatten(node: &BuildNode, slot: usize, nodes: &mut Vec<Node>) {
             let pair = nodes.len();
             nodes.push(Node::zeroed());
             nodes.push(Node::zeroed());
-            nodes[slot] = Node::inner(bounds.min.to_array(), bounds.max.to_array(), pair as u32, *axis, *kernel);
+            nodes[slot] = Node::inner(
+                bounds.min.to_array(),
+                bounds.max.to_array(),
+                pair as u32,
+                *axis,
+                *kernel,
+            );
             flatten(&children[0], pair, nodes);
             flatten(&children[1], pair + 1, nodes);
         }

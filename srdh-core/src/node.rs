@@ -250,6 +250,8 @@ impl fmt::Debug for Node {
 }
 
 #[cfg(test)]
+// Binary literals are grouped by field (count | axis | kernel), as documented.
+#[allow(clippy::unusual_byte_groupings)]
 mod tests {
     use super::*;
 
