@@ -19,7 +19,7 @@ use std::collections::HashMap;
 use std::f32::consts::{FRAC_PI_2, PI, TAU};
 use std::io::{self, Write};
 
-use glam::{vec3, Quat, Vec3};
+use glam::{vec3, DVec3, Quat, Vec3};
 use srdh_core::Triangle;
 
 use crate::scene::{Camera, Light, Scene};
@@ -34,18 +34,18 @@ const WINDOW_Y: (f32, f32) = (0.9, 2.2);
 /// Where the table lamp stands: the top of the left nightstand.
 const TABLE_LAMP_BASE: Vec3 = Vec3::new(0.87, 0.56, 0.26);
 /// Bulb of the table lamp: inside its drum shade, 3 cm above the socket.
-const TABLE_LAMP_LIGHT: Vec3 = Vec3::new(0.87, 1.06, 0.26);
+const TABLE_LAMP_LIGHT: DVec3 = DVec3::new(0.87, 1.06, 0.26);
 /// Centre of the pendant's bottom rim.
 const PENDANT_RIM: Vec3 = Vec3::new(2.1, 1.82, 1.75);
 /// Bulb of the pendant: inside its bell shade (open only at the bottom),
 /// 4 cm below the socket and 21 cm above the rim.
-const PENDANT_LIGHT: Vec3 = Vec3::new(2.1, 2.03, 1.75);
+const PENDANT_LIGHT: DVec3 = DVec3::new(2.1, 2.03, 1.75);
 /// A cove light in the 4 cm gap between the back wall and the headboard: its
 /// light leaks out only sideways along the wall and under the headboard.
-const HEADBOARD_LIGHT: Vec3 = Vec3::new(2.1, 0.9, 0.022);
+const HEADBOARD_LIGHT: DVec3 = DVec3::new(2.1, 0.9, 0.022);
 
 /// The lights, each with the sentence `demo_scene_toml` writes beside it.
-const LIGHTS: [(Vec3, &str); 3] = [
+const LIGHTS: [(DVec3, &str); 3] = [
     (
         TABLE_LAMP_LIGHT,
         "bulb inside the table lamp's drum shade (open top and bottom)",
@@ -144,7 +144,7 @@ pub fn write_obj(scene_triangles: &[Triangle], w: &mut impl Write) -> io::Result
 /// write the mesh there with [`write_obj`].
 #[must_use]
 pub fn demo_scene_toml(mesh_file_name: &str) -> String {
-    let list = |v: [f32; 3]| format!("[{:?}, {:?}, {:?}]", v[0], v[1], v[2]);
+    let list = |v: [f64; 3]| format!("[{:?}, {:?}, {:?}]", v[0], v[1], v[2]);
     // A TOML string literal, escaped by the toml crate so any file name works.
     let mesh = toml::Value::String(mesh_file_name.to_owned());
     let c = CAMERA;
@@ -1019,12 +1019,12 @@ mod tests {
 
     fn light_position(light: &Light) -> Vec3 {
         match *light {
-            Light::Point { position } => Vec3::from(position),
+            Light::Point { position } => DVec3::from(position).as_vec3(),
             Light::Quad {
                 corner,
                 edge_u,
                 edge_v,
-            } => Vec3::from(corner) + 0.5 * (Vec3::from(edge_u) + Vec3::from(edge_v)),
+            } => (DVec3::from(corner) + 0.5 * (DVec3::from(edge_u) + DVec3::from(edge_v))).as_vec3(),
         }
     }
 
@@ -1035,11 +1035,11 @@ mod tests {
         let (lo, hi) = bounds(tris);
         let scale = (hi - lo).length();
         let cam = scene.camera;
-        let eye = Vec3::from(cam.eye);
-        let forward = (Vec3::from(cam.target) - eye).normalize();
-        let right = forward.cross(Vec3::from(cam.up)).normalize();
+        let eye = DVec3::from(cam.eye).as_vec3();
+        let forward = (DVec3::from(cam.target).as_vec3() - eye).normalize();
+        let right = forward.cross(DVec3::from(cam.up).as_vec3()).normalize();
         let up = right.cross(forward);
-        let tan = (0.5 * cam.fov_y_deg).to_radians().tan();
+        let tan = (0.5 * cam.fov_y_deg).to_radians().tan() as f32;
         let lights: Vec<Vec3> = scene.lights.iter().map(light_position).collect();
         let per_pixel: Vec<Option<Vec<bool>>> = (0..n * n)
             .into_par_iter()
@@ -1111,8 +1111,8 @@ mod tests {
             assert!(matches!(light, Light::Point { .. }));
             assert!(inside_room(light_position(light), 0.01), "{light:?}");
         }
-        assert!(inside_room(Vec3::from(scene.camera.eye), 0.1));
-        assert!(inside_room(Vec3::from(scene.camera.target), 0.1));
+        assert!(inside_room(DVec3::from(scene.camera.eye).as_vec3(), 0.1));
+        assert!(inside_room(DVec3::from(scene.camera.target).as_vec3(), 0.1));
         assert_eq!(scene.camera.fov_y_deg, 60.0);
         // The walls are the mesh's outer limits, except the window reveal.
         let (lo, hi) = bounds(&scene.triangles);
@@ -1138,9 +1138,9 @@ mod tests {
             )
         };
         let cases = [
-            (TABLE_LAMP_LIGHT, Vec3::Y * 0.5, Vec3::X * 0.5),
-            (PENDANT_LIGHT, Vec3::NEG_Y * 0.5, Vec3::Z * 0.5),
-            (HEADBOARD_LIGHT, Vec3::NEG_X * 0.5, Vec3::Z * 0.5),
+            (TABLE_LAMP_LIGHT.as_vec3(), Vec3::Y * 0.5, Vec3::X * 0.5),
+            (PENDANT_LIGHT.as_vec3(), Vec3::NEG_Y * 0.5, Vec3::Z * 0.5),
+            (HEADBOARD_LIGHT.as_vec3(), Vec3::NEG_X * 0.5, Vec3::Z * 0.5),
         ];
         for (light, open, shut) in cases {
             assert!(
@@ -1150,7 +1150,8 @@ mod tests {
             assert!(blocked(light, light + shut), "{light} is not hidden along {shut}");
         }
         // Straight up, the socket and the bell's closed top are in the way.
-        assert!(blocked(PENDANT_LIGHT, PENDANT_LIGHT + Vec3::Y * 0.5));
+        let pendant = PENDANT_LIGHT.as_vec3();
+        assert!(blocked(pendant, pendant + Vec3::Y * 0.5));
     }
 
     /// Brute force over a coarse image: the share of shadow rays that are
@@ -1216,17 +1217,17 @@ mod tests {
         let text = demo_scene_toml("bed \"room\".obj");
         let value: toml::Value = toml::from_str(&text).unwrap();
         assert_eq!(value["mesh"].as_str(), Some("bed \"room\".obj"));
-        let floats = |v: &toml::Value| -> [f32; 3] {
+        let floats = |v: &toml::Value| -> [f64; 3] {
             let a = v.as_array().unwrap();
             assert_eq!(a.len(), 3);
-            [0, 1, 2].map(|i| a[i].as_float().unwrap() as f32)
+            [0, 1, 2].map(|i| a[i].as_float().unwrap())
         };
         let cam = &value["camera"];
         assert_eq!(floats(&cam["eye"]), scene.camera.eye);
         assert_eq!(floats(&cam["target"]), scene.camera.target);
         assert_eq!(floats(&cam["up"]), scene.camera.up);
         assert_eq!(
-            cam["fov_y_deg"].as_float().unwrap() as f32,
+            cam["fov_y_deg"].as_float().unwrap(),
             scene.camera.fov_y_deg
         );
         let lights = value["lights"].as_array().unwrap();

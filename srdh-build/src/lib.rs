@@ -7,12 +7,15 @@
 
 pub mod allhits;
 pub mod atomic;
+pub mod bake;
+pub mod bench;
 pub mod blob;
 pub mod closest;
 pub mod demo;
 pub mod eval;
 pub mod kernels;
 pub mod rayfile;
+pub mod raygen;
 pub mod sah;
 pub mod scene;
 pub mod srdh;

@@ -1,19 +1,26 @@
 //! Scenes: triangles, a camera and lights, as `scene.toml` describes them
 //! (`FORMATS.md` in the shared data fixes the format).
 
+use glam::DVec3;
+use serde::Deserialize;
 use srdh_core::Triangle;
+use std::fmt;
+use std::io::{self, BufRead, BufReader, Read};
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use toml::Spanned;
 
 /// A pinhole camera.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Camera {
     /// Eye position.
-    pub eye: [f32; 3],
+    pub eye: [f64; 3],
     /// Point the camera looks at.
-    pub target: [f32; 3],
+    pub target: [f64; 3],
     /// Up hint.
-    pub up: [f32; 3],
+    pub up: [f64; 3],
     /// Vertical (and, the image being square, horizontal) field of view, degrees.
-    pub fov_y_deg: f32,
+    pub fov_y_deg: f64,
 }
 
 /// A light that shadow rays are aimed at.
@@ -22,16 +29,16 @@ pub enum Light {
     /// A point light.
     Point {
         /// Its position.
-        position: [f32; 3],
+        position: [f64; 3],
     },
     /// A parallelogram area light: points `corner + a·edge_u + b·edge_v`, `a, b ∈ [0, 1]`.
     Quad {
         /// One corner.
-        corner: [f32; 3],
+        corner: [f64; 3],
         /// First edge from the corner.
-        edge_u: [f32; 3],
+        edge_u: [f64; 3],
         /// Second edge from the corner.
-        edge_v: [f32; 3],
+        edge_v: [f64; 3],
     },
 }
 
@@ -45,4 +52,909 @@ pub struct Scene {
     pub camera: Camera,
     /// One or more lights, in file order.
     pub lights: Vec<Light>,
+}
+
+/// A place in a text file, both counted from 1 (columns in characters).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Location {
+    /// Line, from 1.
+    pub line: usize,
+    /// Column, from 1.
+    pub column: usize,
+}
+
+impl Location {
+    /// The location of byte offset `offset` of `text`.
+    fn of_offset(text: &str, offset: usize) -> Location {
+        let before = text.get(..offset).unwrap_or(text);
+        let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+        Location {
+            line: before.matches('\n').count() + 1,
+            column: before[line_start..].chars().count() + 1,
+        }
+    }
+}
+
+impl fmt::Display for Location {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}:{}", self.line, self.column)
+    }
+}
+
+/// `path:line:column` when the location is known, `path` otherwise.
+struct At<'a>(&'a Path, &'a Option<Location>);
+
+impl fmt::Display for At<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.1 {
+            Some(at) => write!(f, "{}:{at}", self.0.display()),
+            None => write!(f, "{}", self.0.display()),
+        }
+    }
+}
+
+/// Where in an OBJ file a [`tobj::LoadError`] arose.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ObjLocation {
+    /// The line that failed to parse.
+    Line(usize),
+    /// tobj checks face indices only when it closes a group (at the next `g`,
+    /// `o` or `usemtl` line, or the end of the file): the bad face is in the
+    /// group that ends at this line.
+    GroupEndingAt(usize),
+}
+
+impl fmt::Display for ObjLocation {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ObjLocation::Line(line) => write!(f, "line {line}"),
+            ObjLocation::GroupEndingAt(line) => write!(f, "a face of the group ending at line {line}"),
+        }
+    }
+}
+
+/// Why a scene could not be loaded. Every variant names the file, and the
+/// line where one is known.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SceneError {
+    /// The scene description could not be read (missing, unreadable, not UTF-8).
+    #[error("cannot read {}: {source}", path.display())]
+    Read {
+        /// The `scene.toml`.
+        path: PathBuf,
+        /// The I/O error.
+        source: io::Error,
+    },
+    /// The description is not valid TOML.
+    #[error("{}: TOML syntax error: {message}", At(path, location))]
+    Syntax {
+        /// The `scene.toml`.
+        path: PathBuf,
+        /// Where the parser stopped.
+        location: Option<Location>,
+        /// The TOML parser's message.
+        message: String,
+    },
+    /// Valid TOML that is not a scene description: an unknown or missing
+    /// field, or a value of the wrong type.
+    #[error("{}: {message}", At(path, location))]
+    Schema {
+        /// The `scene.toml`.
+        path: PathBuf,
+        /// The offending key or value.
+        location: Option<Location>,
+        /// What is wrong (the deserializer's message, e.g. "unknown field `foo`, expected ...").
+        message: String,
+    },
+    /// A field has a value no scene can have.
+    #[error("{}: {field}: {reason}", At(path, location))]
+    Invalid {
+        /// The `scene.toml`.
+        path: PathBuf,
+        /// The value's location.
+        location: Option<Location>,
+        /// The field, e.g. `camera.fov_y_deg` or `lights[1].position`.
+        field: String,
+        /// What is wrong with it.
+        reason: String,
+    },
+    /// The mesh file could not be read.
+    #[error("cannot read mesh {}: {source}", path.display())]
+    MeshRead {
+        /// The OBJ file.
+        path: PathBuf,
+        /// The I/O error.
+        source: io::Error,
+    },
+    /// The OBJ parser rejected the mesh.
+    #[error("{}: {location}: {source}", path.display())]
+    Obj {
+        /// The OBJ file.
+        path: PathBuf,
+        /// Where.
+        location: ObjLocation,
+        /// tobj's error.
+        source: tobj::LoadError,
+    },
+    /// The mesh has no triangles (faces of fewer than three vertices are not
+    /// surfaces and do not count).
+    #[error("{}: the mesh has no triangles", path.display())]
+    EmptyMesh {
+        /// The OBJ file.
+        path: PathBuf,
+    },
+    /// A triangle has a NaN or infinite coordinate.
+    #[error("{}: triangle {triangle} (counting from 0 in file order) has a non-finite vertex {vertex:?}", path.display())]
+    NonFiniteVertex {
+        /// The OBJ file.
+        path: PathBuf,
+        /// Index of the triangle in the loaded triangle list.
+        triangle: usize,
+        /// The offending vertex.
+        vertex: [f32; 3],
+    },
+}
+
+/// The parsed `scene.toml`: everything but the triangles.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneDescription {
+    /// The mesh path as written in the file (relative to the file's directory
+    /// unless absolute).
+    pub mesh: PathBuf,
+    /// The camera.
+    pub camera: Camera,
+    /// The lights, in file order.
+    pub lights: Vec<Light>,
+}
+
+// The file's shape. `Spanned` keeps each value's byte range, so validation
+// errors can point at a line, not just name a field.
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SceneToml {
+    mesh: Spanned<String>,
+    camera: CameraToml,
+    // Optional here only so that a missing list gets the same "at least one
+    // light" message as an empty one.
+    lights: Option<Spanned<Vec<Spanned<LightToml>>>>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CameraToml {
+    eye: Spanned<[f64; 3]>,
+    target: Spanned<[f64; 3]>,
+    up: Spanned<[f64; 3]>,
+    fov_y_deg: Spanned<f64>,
+}
+
+// Not a serde-tagged enum: those buffer their content, which drops the spans,
+// and their errors cannot say which light is wrong.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LightToml {
+    kind: Spanned<String>,
+    position: Option<Spanned<[f64; 3]>>,
+    corner: Option<Spanned<[f64; 3]>>,
+    edge_u: Option<Spanned<[f64; 3]>>,
+    edge_v: Option<Spanned<[f64; 3]>>,
+}
+
+/// Validation with error construction in one place.
+struct Checker<'a> {
+    path: &'a Path,
+    text: &'a str,
+}
+
+impl Checker<'_> {
+    fn invalid(&self, span: Option<Range<usize>>, field: &str, reason: impl Into<String>) -> SceneError {
+        SceneError::Invalid {
+            path: self.path.to_owned(),
+            location: span.map(|s| Location::of_offset(self.text, s.start)),
+            field: field.to_owned(),
+            reason: reason.into(),
+        }
+    }
+
+    fn vector(&self, value: &Spanned<[f64; 3]>, field: &str) -> Result<[f64; 3], SceneError> {
+        let v = *value.get_ref();
+        // Rays are single precision: a point must stay finite in f32.
+        if v.iter().all(|&x| x.is_finite() && x.abs() <= f64::from(f32::MAX)) {
+            Ok(v)
+        } else {
+            Err(self.invalid(
+                Some(value.span()),
+                field,
+                format!("{v:?} is not finite in single precision"),
+            ))
+        }
+    }
+
+    fn camera(&self, camera: &CameraToml) -> Result<Camera, SceneError> {
+        let eye = self.vector(&camera.eye, "camera.eye")?;
+        let target = self.vector(&camera.target, "camera.target")?;
+        let up = self.vector(&camera.up, "camera.up")?;
+        let fov = *camera.fov_y_deg.get_ref();
+        if !(fov > 0.0 && fov < 180.0) {
+            return Err(self.invalid(
+                Some(camera.fov_y_deg.span()),
+                "camera.fov_y_deg",
+                format!("{fov} is not strictly between 0 and 180 degrees"),
+            ));
+        }
+        // In f64 so that these checks do not themselves overflow or underflow.
+        let forward = dvec(target) - dvec(eye);
+        if forward == DVec3::ZERO {
+            return Err(self.invalid(
+                Some(camera.target.span()),
+                "camera.target",
+                "equals camera.eye, so there is no viewing direction",
+            ));
+        }
+        let up_hint = dvec(up);
+        // The sine of the angle between up and the view direction; the camera
+        // basis needs `forward × up` to have a direction.
+        let sine = forward.normalize().cross(up_hint.normalize_or_zero()).length();
+        if sine < 1e-6 {
+            return Err(self.invalid(
+                Some(camera.up.span()),
+                "camera.up",
+                "is zero or parallel to the viewing direction (target − eye)",
+            ));
+        }
+        Ok(Camera {
+            eye,
+            target,
+            up,
+            fov_y_deg: fov,
+        })
+    }
+
+    fn light(&self, index: usize, light: &Spanned<LightToml>) -> Result<Light, SceneError> {
+        let span = light.span();
+        let light = light.get_ref();
+        let field = |name: &str| format!("lights[{index}].{name}");
+        // `name` must be given for this kind.
+        let need = |value: &Option<Spanned<[f64; 3]>>, name: &str| match value {
+            Some(v) => self.vector(v, &field(name)),
+            None => Err(self.invalid(
+                Some(span.clone()),
+                &format!("lights[{index}]"),
+                format!("a {} light needs `{name}`", light.kind.get_ref()),
+            )),
+        };
+        // `name` belongs to another kind; ignoring it would hide a mistake.
+        let refuse = |value: &Option<Spanned<[f64; 3]>>, name: &str| match value {
+            Some(v) => Err(self.invalid(
+                Some(v.span()),
+                &field(name),
+                format!("does not belong to a {} light", light.kind.get_ref()),
+            )),
+            None => Ok(()),
+        };
+        match light.kind.get_ref().as_str() {
+            "point" => {
+                refuse(&light.corner, "corner")?;
+                refuse(&light.edge_u, "edge_u")?;
+                refuse(&light.edge_v, "edge_v")?;
+                Ok(Light::Point {
+                    position: need(&light.position, "position")?,
+                })
+            }
+            "quad" => {
+                refuse(&light.position, "position")?;
+                let corner = need(&light.corner, "corner")?;
+                let edge_u = need(&light.edge_u, "edge_u")?;
+                let edge_v = need(&light.edge_v, "edge_v")?;
+                if dvec(edge_u).cross(dvec(edge_v)) == DVec3::ZERO {
+                    return Err(self.invalid(
+                        light.edge_v.as_ref().map(Spanned::span),
+                        &field("edge_v"),
+                        "is zero or parallel to edge_u: the quad has no area",
+                    ));
+                }
+                Ok(Light::Quad {
+                    corner,
+                    edge_u,
+                    edge_v,
+                })
+            }
+            other => Err(self.invalid(
+                Some(light.kind.span()),
+                &field("kind"),
+                format!("unknown light kind {other:?} (expected \"point\" or \"quad\")"),
+            )),
+        }
+    }
+}
+
+fn dvec(v: [f64; 3]) -> DVec3 {
+    DVec3::from_array(v)
+}
+
+impl SceneDescription {
+    /// Parse and validate the text of a `scene.toml`; `path` is only used to
+    /// name the file in errors.
+    ///
+    /// Checks: no unknown fields, at least one light, every number finite,
+    /// `0 < fov_y_deg < 180`, `eye ≠ target`, `up` not parallel to the view
+    /// direction, light kinds `point` (with `position`) and `quad` (with
+    /// `corner`, `edge_u`, `edge_v` spanning a non-zero area) only.
+    ///
+    /// # Errors
+    /// [`SceneError::Syntax`], [`SceneError::Schema`] and
+    /// [`SceneError::Invalid`], each with the line and column.
+    pub fn parse(text: &str, path: &Path) -> Result<SceneDescription, SceneError> {
+        let located = |e: &toml::de::Error| e.span().map(|s| Location::of_offset(text, s.start));
+        // Parse the bare syntax first, so a syntax error is told apart from a
+        // well-formed file with the wrong fields.
+        if let Err(e) = text.parse::<toml::Table>() {
+            return Err(SceneError::Syntax {
+                path: path.to_owned(),
+                location: located(&e),
+                message: e.message().trim_end().to_owned(),
+            });
+        }
+        let file: SceneToml = toml::from_str(text).map_err(|e| SceneError::Schema {
+            path: path.to_owned(),
+            location: located(&e),
+            message: e.message().trim_end().to_owned(),
+        })?;
+        let check = Checker { path, text };
+        if file.mesh.get_ref().is_empty() {
+            return Err(check.invalid(Some(file.mesh.span()), "mesh", "is empty"));
+        }
+        let camera = check.camera(&file.camera)?;
+        let lights = match &file.lights {
+            Some(lights) if !lights.get_ref().is_empty() => lights
+                .get_ref()
+                .iter()
+                .enumerate()
+                .map(|(i, light)| check.light(i, light))
+                .collect::<Result<Vec<_>, _>>()?,
+            other => {
+                return Err(check.invalid(
+                    other.as_ref().map(Spanned::span),
+                    "lights",
+                    "a scene needs at least one [[lights]] table",
+                ))
+            }
+        };
+        Ok(SceneDescription {
+            mesh: PathBuf::from(file.mesh.into_inner()),
+            camera,
+            lights,
+        })
+    }
+}
+
+/// Counts the lines a `BufRead` has handed out, so that tobj's errors, which
+/// carry no position, can be given one.
+struct LineCounting<R> {
+    inner: R,
+    newlines: usize,
+    ends_line: bool,
+}
+
+impl<R> LineCounting<R> {
+    fn new(inner: R) -> Self {
+        LineCounting {
+            inner,
+            newlines: 0,
+            ends_line: true,
+        }
+    }
+
+    /// Tally `consumed` (fields passed apart so `inner` may stay borrowed).
+    fn count(newlines: &mut usize, ends_line: &mut bool, consumed: &[u8]) {
+        if let Some(&last) = consumed.last() {
+            *newlines += consumed.iter().filter(|&&b| b == b'\n').count();
+            *ends_line = last == b'\n';
+        }
+    }
+
+    /// The line the consumer last read (tobj reads a line, then parses it).
+    fn current_line(&self) -> usize {
+        if self.ends_line {
+            self.newlines.max(1)
+        } else {
+            self.newlines + 1
+        }
+    }
+}
+
+impl<R: BufRead> Read for LineCounting<R> {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        Self::count(&mut self.newlines, &mut self.ends_line, &buf[..n]);
+        Ok(n)
+    }
+}
+
+impl<R: BufRead> BufRead for LineCounting<R> {
+    fn fill_buf(&mut self) -> io::Result<&[u8]> {
+        self.inner.fill_buf()
+    }
+
+    fn consume(&mut self, amount: usize) {
+        // Whatever is consumed was handed out by `fill_buf`, so it is still
+        // buffered and this does not read.
+        if let Ok(buffered) = self.inner.fill_buf() {
+            let consumed = &buffered[..amount.min(buffered.len())];
+            Self::count(&mut self.newlines, &mut self.ends_line, consumed);
+        }
+        self.inner.consume(amount);
+    }
+}
+
+/// Parse an OBJ mesh into triangles, in file order.
+///
+/// Polygons are fan-triangulated `(v0, vk, vk+1)` (tobj's `triangulate`), the
+/// groups and objects tobj splits the file into are concatenated in file
+/// order, and materials are ignored (a missing `.mtl` is fine). Points and
+/// lines, and faces of fewer than three vertices, are not surfaces and are
+/// dropped. `path` names the file in errors.
+///
+/// # Errors
+/// [`SceneError::Obj`] with the line tobj stopped at,
+/// [`SceneError::EmptyMesh`], [`SceneError::NonFiniteVertex`].
+pub fn parse_obj(reader: impl BufRead, path: &Path) -> Result<Vec<Triangle>, SceneError> {
+    let mut reader = LineCounting::new(reader);
+    let options = tobj::LoadOptions {
+        triangulate: true,
+        ignore_points: true,
+        ignore_lines: true,
+        ..Default::default()
+    };
+    // Materials play no part in shadow rays; never open the `.mtl`.
+    let loaded = tobj::load_obj_buf(&mut reader, &options, |_| Ok(Default::default()));
+    let models = match loaded {
+        Ok((models, _materials)) => models,
+        Err(source) => {
+            let line = reader.current_line();
+            let location = match source {
+                tobj::LoadError::FaceVertexOutOfBounds
+                | tobj::LoadError::FaceTexCoordOutOfBounds
+                | tobj::LoadError::FaceNormalOutOfBounds
+                | tobj::LoadError::FaceColorOutOfBounds
+                | tobj::LoadError::InvalidPolygon => ObjLocation::GroupEndingAt(line),
+                _ => ObjLocation::Line(line),
+            };
+            return Err(SceneError::Obj {
+                path: path.to_owned(),
+                location,
+                source,
+            });
+        }
+    };
+    let mut triangles = Vec::with_capacity(models.iter().map(|m| m.mesh.indices.len() / 3).sum());
+    for model in &models {
+        let mesh = &model.mesh;
+        // tobj has already checked every index against the positions.
+        let vertex = |i: u32| {
+            let i = i as usize * 3;
+            [mesh.positions[i], mesh.positions[i + 1], mesh.positions[i + 2]]
+        };
+        for face in mesh.indices.chunks_exact(3) {
+            let triangle = Triangle::new(vertex(face[0]), vertex(face[1]), vertex(face[2]));
+            if let Some(&v) = triangle.v.iter().find(|v| !v.iter().all(|x| x.is_finite())) {
+                return Err(SceneError::NonFiniteVertex {
+                    path: path.to_owned(),
+                    triangle: triangles.len(),
+                    vertex: v,
+                });
+            }
+            triangles.push(triangle);
+        }
+    }
+    if triangles.is_empty() {
+        return Err(SceneError::EmptyMesh {
+            path: path.to_owned(),
+        });
+    }
+    Ok(triangles)
+}
+
+/// Load an OBJ file (see [`parse_obj`]).
+///
+/// # Errors
+/// [`SceneError::MeshRead`] when the file cannot be opened, and everything
+/// [`parse_obj`] reports.
+pub fn load_obj(path: &Path) -> Result<Vec<Triangle>, SceneError> {
+    let file = std::fs::File::open(path).map_err(|source| SceneError::MeshRead {
+        path: path.to_owned(),
+        source,
+    })?;
+    parse_obj(BufReader::with_capacity(1 << 20, file), path)
+}
+
+impl Scene {
+    /// Load a `scene.toml` and the mesh it names (relative to the file's
+    /// directory).
+    ///
+    /// # Errors
+    /// [`SceneError::Read`] when the file cannot be read, and everything
+    /// [`SceneDescription::parse`] and [`load_obj`] report.
+    pub fn load(path: &Path) -> Result<Scene, SceneError> {
+        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Read {
+            path: path.to_owned(),
+            source,
+        })?;
+        let description = SceneDescription::parse(&text, path)?;
+        Scene::with_mesh_file(description, path.parent().unwrap_or(Path::new("")))
+    }
+
+    /// A scene from the text of a `scene.toml`, whose mesh path is resolved
+    /// against `base_dir`. Errors in the text name it `<scene.toml string>`.
+    ///
+    /// # Errors
+    /// As [`Scene::load`], but never [`SceneError::Read`].
+    pub fn from_toml_str(text: &str, base_dir: &Path) -> Result<Scene, SceneError> {
+        let description = SceneDescription::parse(text, Path::new(STRING_NAME))?;
+        Scene::with_mesh_file(description, base_dir)
+    }
+
+    /// A scene from the texts of a `scene.toml` and of its OBJ mesh, touching
+    /// no file (its `mesh` field must be present but is not used).
+    ///
+    /// # Errors
+    /// As [`SceneDescription::parse`] and [`parse_obj`].
+    pub fn from_toml_and_obj_str(toml_text: &str, obj_text: &str) -> Result<Scene, SceneError> {
+        let description = SceneDescription::parse(toml_text, Path::new(STRING_NAME))?;
+        let triangles = parse_obj(obj_text.as_bytes(), Path::new("<OBJ string>"))?;
+        Ok(Scene {
+            triangles,
+            camera: description.camera,
+            lights: description.lights,
+        })
+    }
+
+    fn with_mesh_file(description: SceneDescription, base_dir: &Path) -> Result<Scene, SceneError> {
+        let triangles = load_obj(&base_dir.join(&description.mesh))?;
+        Ok(Scene {
+            triangles,
+            camera: description.camera,
+            lights: description.lights,
+        })
+    }
+
+    /// The diagonal of the bounding box of the triangles (camera and lights
+    /// not included): the `scale` that shadow ray origins are offset by
+    /// (times `1e-4`). Zero for a scene without triangles.
+    ///
+    /// Computed in `f64` from the `f32` vertices, as the reference rays were.
+    #[must_use]
+    pub fn bounds_diagonal(&self) -> f64 {
+        if self.triangles.is_empty() {
+            return 0.0;
+        }
+        let mut min = [f64::INFINITY; 3];
+        let mut max = [f64::NEG_INFINITY; 3];
+        for v in self.triangles.iter().flat_map(|t| t.v.iter()) {
+            for a in 0..3 {
+                min[a] = min[a].min(f64::from(v[a]));
+                max[a] = max[a].max(f64::from(v[a]));
+            }
+        }
+        (0..3).map(|a| (max[a] - min[a]).powi(2)).sum::<f64>().sqrt()
+    }
+}
+
+/// How errors name a `scene.toml` given as a string.
+const STRING_NAME: &str = "<scene.toml string>";
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const GOOD: &str = r#"
+mesh = "mesh.obj"
+[camera]
+eye = [0, 1, 3.5]
+target = [0.0, 1.0, 0.0]
+up = [0, 1, 0]
+fov_y_deg = 40
+[[lights]]
+kind = "point"
+position = [1.0, 2.0, 3.0]
+[[lights]]
+kind = "quad"
+corner = [-0.25, 1.9, 0.25]
+edge_u = [0.5, 0, 0]
+edge_v = [0, 0, -0.5]
+"#;
+
+    const SQUARE: &str = "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3 4\n";
+
+    fn parse(text: &str) -> Result<SceneDescription, SceneError> {
+        SceneDescription::parse(text, Path::new("s.toml"))
+    }
+
+    /// `GOOD` with the line starting with `key` replaced (or removed if `with` is empty).
+    fn edit(key: &str, with: &str) -> String {
+        let mut done = false;
+        let lines: Vec<&str> = GOOD
+            .lines()
+            .filter_map(|l| {
+                if !done && l.starts_with(key) {
+                    done = true;
+                    (!with.is_empty()).then_some(with)
+                } else {
+                    Some(l)
+                }
+            })
+            .collect();
+        assert!(done, "no line starts with {key}");
+        lines.join("\n")
+    }
+
+    fn invalid_field(text: &str) -> (String, Option<Location>, String) {
+        match parse(text) {
+            Err(SceneError::Invalid {
+                field,
+                location,
+                reason,
+                ..
+            }) => (field, location, reason),
+            other => panic!("expected Invalid, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn parses_a_description_with_integer_and_float_numbers() {
+        let d = parse(GOOD).unwrap();
+        assert_eq!(d.mesh, PathBuf::from("mesh.obj"));
+        assert_eq!(
+            d.camera,
+            Camera {
+                eye: [0.0, 1.0, 3.5],
+                target: [0.0, 1.0, 0.0],
+                up: [0.0, 1.0, 0.0],
+                fov_y_deg: 40.0
+            }
+        );
+        assert_eq!(
+            d.lights,
+            [
+                Light::Point {
+                    position: [1.0, 2.0, 3.0]
+                },
+                Light::Quad {
+                    corner: [-0.25, 1.9, 0.25],
+                    edge_u: [0.5, 0.0, 0.0],
+                    edge_v: [0.0, 0.0, -0.5]
+                }
+            ]
+        );
+    }
+
+    #[test]
+    fn syntax_errors_carry_the_parser_message_and_line() {
+        let err = parse(&edit("fov_y_deg", "fov_y_deg = = 40")).unwrap_err();
+        let SceneError::Syntax {
+            location, message, ..
+        } = &err
+        else {
+            panic!("{err:?}")
+        };
+        assert_eq!(location.map(|l| l.line), Some(7), "{err}");
+        assert!(!message.is_empty());
+        assert!(err.to_string().starts_with("s.toml:7:"), "{err}");
+    }
+
+    #[test]
+    fn unknown_missing_and_mistyped_fields_are_schema_errors_with_a_line() {
+        for (text, line, needle) in [
+            (
+                edit("mesh", "mesh = \"m.obj\"\nscale = 2"),
+                3,
+                "unknown field `scale`",
+            ),
+            (edit("up", "up = [0, 1, 0]\nroll = 0"), 7, "unknown field `roll`"),
+            (
+                edit("position", "position = [1, 2, 3]\ncolour = [1, 1, 1]"),
+                11,
+                "unknown field `colour`",
+            ),
+            (edit("up", ""), 3, "missing field `up`"),
+            (edit("fov_y_deg", "fov_y_deg = \"wide\""), 7, "invalid type"),
+            (edit("eye", "eye = [0, 1]"), 4, "expected an array of length 3"),
+        ] {
+            let err = parse(&text).unwrap_err();
+            let SceneError::Schema {
+                location, message, ..
+            } = &err
+            else {
+                panic!("{text}: {err:?}")
+            };
+            assert!(message.contains(needle), "{err}");
+            assert_eq!(location.map(|l| l.line), Some(line), "{err}");
+        }
+    }
+
+    #[test]
+    fn invalid_values_name_the_field_and_line() {
+        for (key, with, field, line) in [
+            ("eye", "eye = [0, inf, 3]", "camera.eye", 4),
+            ("target", "target = [nan, 1, 0]", "camera.target", 5),
+            ("target", "target = [1e39, 1, 0]", "camera.target", 5),
+            ("target", "target = [0, 1, 3.5]", "camera.target", 5),
+            ("up", "up = [0, 0, 2]", "camera.up", 6),
+            ("up", "up = [0, 0, 0]", "camera.up", 6),
+            ("fov_y_deg", "fov_y_deg = 0", "camera.fov_y_deg", 7),
+            ("fov_y_deg", "fov_y_deg = 180", "camera.fov_y_deg", 7),
+            ("fov_y_deg", "fov_y_deg = -30", "camera.fov_y_deg", 7),
+            ("fov_y_deg", "fov_y_deg = nan", "camera.fov_y_deg", 7),
+            ("kind = \"point\"", "kind = \"spot\"", "lights[0].kind", 9),
+            ("position", "corner = [0, 0, 0]", "lights[0].corner", 10),
+            ("position", "", "lights[0]", 8),
+            ("edge_v", "edge_v = [1, 0, 0]", "lights[1].edge_v", 15),
+            ("edge_u", "position = [0, 0, 0]", "lights[1].position", 14),
+            ("mesh", "mesh = \"\"", "mesh", 2),
+        ] {
+            let (got_field, location, reason) = invalid_field(&edit(key, with));
+            assert_eq!(got_field, field, "{with}: {reason}");
+            assert_eq!(location.map(|l| l.line), Some(line), "{with}: {reason}");
+        }
+        let (_, _, reason) = invalid_field(&edit("kind = \"point\"", "kind = \"spot\""));
+        assert!(reason.contains("unknown light kind \"spot\""), "{reason}");
+    }
+
+    #[test]
+    fn a_scene_needs_a_light() {
+        let no_lights = GOOD.split("[[lights]]").next().unwrap();
+        assert_eq!(invalid_field(no_lights).0, "lights");
+        assert_eq!(invalid_field(&format!("lights = []\n{no_lights}")).0, "lights");
+    }
+
+    #[test]
+    fn obj_faces_come_out_in_file_order_fan_triangulated() {
+        let obj = "\
+mtllib missing.mtl
+v 0 0 0
+v 1 0 0
+v 1 1 0
+v 0 1 0
+v 2 0 0
+g first
+usemtl a
+f 1 2 3 4
+f 2 5 3
+o second
+usemtl b
+v 3 0 0
+v 3 1 0
+f 2/1 5/1 -2 -1 3
+f -3 -2 -1
+";
+        let tris = parse_obj(obj.as_bytes(), Path::new("m.obj")).unwrap();
+        let (a, b, c, d, e, f, g) = (
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [2.0, 0.0, 0.0],
+            [3.0, 0.0, 0.0],
+            [3.0, 1.0, 0.0],
+        );
+        let expected = [
+            // Quad 1 2 3 4: (v0, v1, v2), (v0, v2, v3).
+            [a, b, c],
+            [a, c, d],
+            [b, e, c],
+            // Pentagon 2 5 6 7 3 (negative indices are relative): fanned from v0.
+            [b, e, f],
+            [b, f, g],
+            [b, g, c],
+            [e, f, g],
+        ];
+        assert_eq!(tris.iter().map(|t| t.v).collect::<Vec<_>>(), expected);
+    }
+
+    #[test]
+    fn points_lines_and_short_faces_are_not_triangles() {
+        let obj = "v 0 0 0\nv 1 0 0\nv 0 1 0\np 1\nl 1 2\nf 1 2\nf 1\nf 1 2 3\n";
+        let tris = parse_obj(obj.as_bytes(), Path::new("m.obj")).unwrap();
+        assert_eq!(tris.len(), 1);
+        let err = parse_obj("v 0 0 0\nv 1 0 0\nl 1 2\n".as_bytes(), Path::new("m.obj")).unwrap_err();
+        assert!(matches!(err, SceneError::EmptyMesh { .. }), "{err}");
+        let err = parse_obj("# nothing\n".as_bytes(), Path::new("m.obj")).unwrap_err();
+        assert_eq!(err.to_string(), "m.obj: the mesh has no triangles");
+    }
+
+    #[test]
+    fn obj_errors_say_where() {
+        let obj = |text: &str| parse_obj(text.as_bytes(), Path::new("m.obj")).unwrap_err();
+        let err = obj("v 0 0 0\nv 1 0 0\nv 1 x 0\nf 1 2 3\n");
+        assert!(
+            matches!(
+                err,
+                SceneError::Obj {
+                    location: ObjLocation::Line(3),
+                    source: tobj::LoadError::PositionParseError,
+                    ..
+                }
+            ),
+            "{err:?}"
+        );
+        assert_eq!(err.to_string(), "m.obj: line 3: position parse error");
+        // The last line, without a newline.
+        let err = obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 x");
+        assert!(
+            matches!(
+                err,
+                SceneError::Obj {
+                    location: ObjLocation::Line(4),
+                    ..
+                }
+            ),
+            "{err:?}"
+        );
+        // tobj finds an out-of-range index only when it closes the group.
+        let err = obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\nf 1 2 3\ng next\nf 1 2 3\n");
+        assert!(
+            matches!(
+                err,
+                SceneError::Obj {
+                    location: ObjLocation::GroupEndingAt(6),
+                    source: tobj::LoadError::FaceVertexOutOfBounds,
+                    ..
+                }
+            ),
+            "{err:?}"
+        );
+        assert!(matches!(obj("v 0 0 0\nf 0 0 0\n"), SceneError::Obj { .. }));
+        let err = obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nv inf 0 0\nf 1 2 3\nf 1 2 4\n");
+        assert!(
+            matches!(err, SceneError::NonFiniteVertex { triangle: 1, .. }),
+            "{err:?}"
+        );
+        // Not UTF-8.
+        let err = parse_obj(&b"v 0 0 0\n\xff\n"[..], Path::new("m.obj")).unwrap_err();
+        assert!(
+            matches!(
+                err,
+                SceneError::Obj {
+                    location: ObjLocation::Line(2),
+                    ..
+                }
+            ),
+            "{err:?}"
+        );
+    }
+
+    #[test]
+    fn loads_files_relative_to_the_description() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::create_dir(dir.path().join("meshes")).unwrap();
+        std::fs::write(dir.path().join("meshes/sq.obj"), SQUARE).unwrap();
+        let toml_path = dir.path().join("scene.toml");
+        std::fs::write(&toml_path, edit("mesh", "mesh = \"meshes/sq.obj\"")).unwrap();
+        let scene = Scene::load(&toml_path).unwrap();
+        assert_eq!(scene.triangles.len(), 2);
+        assert_eq!(scene.lights.len(), 2);
+        assert_eq!(scene.bounds_diagonal(), 2f64.sqrt());
+        let text = std::fs::read_to_string(&toml_path).unwrap();
+        assert_eq!(Scene::from_toml_str(&text, dir.path()).unwrap(), scene);
+        assert_eq!(Scene::from_toml_and_obj_str(&text, SQUARE).unwrap(), scene);
+
+        // Missing mesh, missing description; both name the file.
+        std::fs::write(&toml_path, GOOD).unwrap();
+        let err = Scene::load(&toml_path).unwrap_err();
+        assert!(matches!(err, SceneError::MeshRead { .. }), "{err:?}");
+        assert!(err.to_string().contains("mesh.obj"), "{err}");
+        let err = Scene::load(&dir.path().join("nope.toml")).unwrap_err();
+        assert!(matches!(err, SceneError::Read { .. }), "{err:?}");
+        assert!(err.to_string().contains("nope.toml"), "{err}");
+        // Errors in the description name it.
+        std::fs::write(&toml_path, "mesh = 3").unwrap();
+        let err = Scene::load(&toml_path).unwrap_err();
+        assert!(
+            err.to_string()
+                .starts_with(&format!("{}:1:", toml_path.display())),
+            "{err}"
+        );
+    }
 }

@@ -1,0 +1,128 @@
+//! The three-stage bake, as one call: what `srdh bake --method` runs and what
+//! the benchmark composes stage by stage.
+
+use crate::allhits::AllHits;
+use crate::kernels::{choose_kernels, Costs};
+use crate::raygen::shadow_rays;
+use crate::sah::{build_sah, BuildError};
+use crate::scene::Scene;
+use crate::srdh::{build_srdh, KernelSet, SrdhConfig};
+use crate::tree::Bvh;
+use srdh_core::Ray;
+
+/// How a blob's tree and kernels are made.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// Stage 1 only: the SAH tree, every node left-first.
+    Sah,
+    /// The SAH tree with each node's kernel chosen from the training rays
+    /// (one tree can serve radiance and shadow rays).
+    Ordered,
+    /// All three stages: the SRDH tree and kernels.
+    Srdh,
+}
+
+/// Parameters of a bake.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BakeConfig {
+    /// What to bake.
+    pub method: Method,
+    /// Resolution of the training pre-render (N×N), for `Ordered` and `Srdh`.
+    pub train_res: u32,
+    /// Seed of the training render's area-light samples.
+    pub train_seed: u64,
+    /// Kernels to choose from.
+    pub kernels: KernelSet,
+    /// Build parameters (SAH ones included).
+    pub srdh: SrdhConfig,
+    /// Rounds of bottom-up kernel re-choice on the finished tree.
+    pub kernel_passes: usize,
+}
+
+impl Default for BakeConfig {
+    fn default() -> Self {
+        BakeConfig {
+            method: Method::Srdh,
+            train_res: 16,
+            train_seed: 1,
+            kernels: KernelSet::All,
+            srdh: SrdhConfig::default(),
+            kernel_passes: 2,
+        }
+    }
+}
+
+impl BakeConfig {
+    /// The cost constants of the kernel choice, from the build's.
+    #[must_use]
+    pub fn costs(&self) -> Costs {
+        Costs {
+            box_test: f64::from(self.srdh.sah.traversal_cost),
+            triangle_test: f64::from(self.srdh.sah.triangle_cost),
+        }
+    }
+}
+
+/// The `ordered` method: `sah` with every kernel chosen from `rays`.
+#[must_use]
+pub fn ordered(sah: &Bvh, rays: &[Ray], hits: &AllHits, config: &BakeConfig) -> Bvh {
+    let mut bvh = sah.clone();
+    choose_kernels(
+        &mut bvh,
+        rays,
+        hits,
+        config.kernels,
+        config.costs(),
+        config.kernel_passes,
+    );
+    bvh
+}
+
+/// Stage 3: the SRDH build from `rays` and their hits in the stage-1 tree,
+/// then the bottom-up kernel re-choice on the finished tree (which needs the
+/// rays' hits in the new tree: one more all-hits trace).
+///
+/// # Errors
+/// What [`build_srdh`] rejects.
+pub fn srdh_stage(
+    scene: &Scene,
+    rays: &[Ray],
+    hits: &AllHits,
+    config: &BakeConfig,
+) -> Result<Bvh, BuildError> {
+    let srdh = SrdhConfig {
+        kernels: config.kernels,
+        ..config.srdh
+    };
+    let mut bvh = build_srdh(&scene.triangles, rays, hits, &srdh)?;
+    if config.kernel_passes > 0 {
+        let own_hits = AllHits::trace(&bvh, rays);
+        choose_kernels(
+            &mut bvh,
+            rays,
+            &own_hits,
+            config.kernels,
+            config.costs(),
+            config.kernel_passes,
+        );
+    }
+    Ok(bvh)
+}
+
+/// Bake `scene` with `config`: the SAH tree, and for the ray-driven methods
+/// the training render and its all-hits trace.
+///
+/// # Errors
+/// A failed build.
+pub fn bake(scene: &Scene, config: &BakeConfig) -> Result<Bvh, BuildError> {
+    let sah = build_sah(&scene.triangles, &config.srdh.sah)?;
+    if config.method == Method::Sah {
+        return Ok(sah);
+    }
+    let rays = shadow_rays(scene, &sah.view(), config.train_res, config.train_seed);
+    let hits = AllHits::trace(&sah, &rays);
+    match config.method {
+        Method::Ordered => Ok(ordered(&sah, &rays, &hits, config)),
+        _ => srdh_stage(scene, &rays, &hits, config),
+    }
+}

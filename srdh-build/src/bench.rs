@@ -1,0 +1,416 @@
+//! The SRDH evaluation: bake every method from one scene, train on the
+//! shadow rays of a small pre-render, test on a larger render, and compare
+//! cost, throughput and bake time side by side.
+
+use crate::allhits::AllHits;
+use crate::bake::{srdh_stage, BakeConfig};
+use crate::blob::encode_blob;
+use crate::eval::{count, time_passes, Counts};
+use crate::kernels::oracle_stats;
+use crate::raygen::shadow_rays;
+use crate::sah::{build_sah, BuildError};
+use crate::scene::Scene;
+use crate::srdh::{KernelSet, SrdhConfig};
+use crate::tree::Bvh;
+use rayon::prelude::*;
+use serde::Serialize;
+use srdh_core::{Kernel, Node, PreparedRay, Ray, TraversalStats, MAX_DEPTH};
+use std::time::{Duration, Instant};
+
+/// What to run.
+#[derive(Clone, Debug)]
+pub struct BenchConfig {
+    /// Resolution of the training pre-render (N×N).
+    pub train_res: u32,
+    /// Seed of the training render's area-light samples.
+    pub train_seed: u64,
+    /// Resolution of the test render, when `test_rays` is not given.
+    pub test_res: u32,
+    /// Seed of the test render.
+    pub test_seed: u64,
+    /// Test on these rays instead of rendering them.
+    pub test_rays: Option<Vec<Ray>>,
+    /// The SRDH build's parameters (its kernel set is overridden per method).
+    pub srdh: SrdhConfig,
+    /// Rounds of bottom-up kernel re-choice after a build.
+    pub kernel_passes: usize,
+    /// Timed passes per method (median reported); 0 skips timing.
+    pub timed_passes: usize,
+    /// Also build `srdh-perfect` (trained on the test rays) and `oracle-sah`.
+    pub perfect: bool,
+}
+
+impl Default for BenchConfig {
+    fn default() -> Self {
+        BenchConfig {
+            train_res: 16,
+            train_seed: 1,
+            test_res: 256,
+            test_seed: 0,
+            test_rays: None,
+            srdh: SrdhConfig::default(),
+            kernel_passes: 2,
+            timed_passes: 5,
+            perfect: true,
+        }
+    }
+}
+
+/// Seconds spent in each bake stage.
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct Stages {
+    /// Stage 1, the SAH build.
+    pub sah_s: f64,
+    /// Rendering the training rays (primary rays through the SAH tree).
+    pub train_rays_s: f64,
+    /// Stage 2, the all-hits trace of the training rays.
+    pub all_hits_s: f64,
+    /// Kernel choice on the SAH tree (`ordered`).
+    pub ordered_s: f64,
+    /// Stage 3 with the `lr` kernel set, including its kernel re-choice.
+    pub srdh_lr_s: f64,
+    /// Stage 3 with the `all` kernel set, including its kernel re-choice.
+    pub srdh_all_s: f64,
+}
+
+/// One method's results on the test rays.
+#[derive(Clone, Debug, Serialize)]
+pub struct MethodResult {
+    /// `sah-left`, …, `oracle-sah`.
+    pub name: String,
+    /// Nodes visited (box tests) per test ray.
+    pub nodes_per_ray: f64,
+    /// Triangle tests per test ray.
+    pub tris_per_ray: f64,
+    /// Nodes plus triangle tests per test ray.
+    pub cost_per_ray: f64,
+    /// One-thread throughput of the blob's traversal, measured side by side
+    /// with the other methods; `None` for the bounds that no blob can store
+    /// (`sah-random`, `oracle-sah`).
+    pub mrays_per_s: Option<f64>,
+    /// Preprocessing from the loaded scene to this tree, seconds.
+    pub build_s: f64,
+    /// Size of the method's blob (`None` for the bounds).
+    pub bytes: Option<usize>,
+    /// Occluded test rays (every method must agree).
+    pub occluded: u64,
+}
+
+/// The whole comparison.
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchReport {
+    /// Scene name.
+    pub scene: String,
+    /// Triangles in the scene.
+    pub triangles: usize,
+    /// Training rays (from the `train_res` pre-render).
+    pub train_rays: usize,
+    /// Test rays.
+    pub test_rays: usize,
+    /// Occluded fraction of the test rays.
+    pub occluded_fraction: f64,
+    /// Per-method results, in a fixed order.
+    pub methods: Vec<MethodResult>,
+    /// Seconds per stage.
+    pub stages: Stages,
+}
+
+impl BenchReport {
+    /// A method's result by name.
+    #[must_use]
+    pub fn method(&self, name: &str) -> Option<&MethodResult> {
+        self.methods.iter().find(|m| m.name == name)
+    }
+
+    /// The cheapest fixed-order SAH baseline (left, right, ftb, btf, random).
+    #[must_use]
+    pub fn best_fixed_sah(&self) -> Option<&MethodResult> {
+        self.methods
+            .iter()
+            .filter(|m| m.name.starts_with("sah-"))
+            .min_by(|a, b| a.cost_per_ray.total_cmp(&b.cost_per_ray))
+    }
+}
+
+/// Why a benchmark could not run.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum BenchError {
+    /// A build failed.
+    #[error(transparent)]
+    Build(#[from] BuildError),
+    /// A blob could not be encoded.
+    #[error(transparent)]
+    Blob(#[from] crate::blob::BlobWriteError),
+    /// Two methods disagree on a ray's answer: a bug, never a trade-off.
+    #[error("{method} answers test ray {ray} differently from the SAH tree")]
+    AnswersDiffer {
+        /// The method.
+        method: String,
+        /// The first ray that differs.
+        ray: usize,
+    },
+    /// A timing thread pool could not be made.
+    #[error("cannot start the timing thread: {0}")]
+    Threads(#[from] rayon::ThreadPoolBuildError),
+}
+
+/// Report progress of the long stages.
+pub trait Progress {
+    /// A stage begins.
+    fn stage(&mut self, name: &str);
+}
+
+impl Progress for () {
+    fn stage(&mut self, _: &str) {}
+}
+
+fn timed<T>(f: impl FnOnce() -> T) -> (T, f64) {
+    let start = Instant::now();
+    let value = f();
+    (value, start.elapsed().as_secs_f64())
+}
+
+/// 64-bit mix of a (ray, node) pair: the coin of the 50/50 baseline.
+fn coin(ray: u64, node: u64) -> bool {
+    let mut z = ray.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ node.wrapping_add(0xD1B5_4A32_D192_ED03);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    (z ^ (z >> 31)) & 1 == 1
+}
+
+/// The counted any-hit traversal with a fair coin, per ray and per node, for
+/// the child order: the paper's "50/50" baseline, which no stored kernel can
+/// express.
+fn random_order_stats(bvh: &Bvh, ray: &Ray, ray_index: u64) -> (bool, TraversalStats) {
+    let prepared = PreparedRay::new(ray);
+    let mut stats = TraversalStats::default();
+    let nodes: &[Node] = bvh.nodes();
+    if nodes.is_empty() || !prepared.is_traceable() {
+        return (false, stats);
+    }
+    let mut stack = [0u32; MAX_DEPTH];
+    let mut len = 1;
+    while len > 0 {
+        len -= 1;
+        let index = stack[len];
+        let node = &nodes[index as usize];
+        stats.nodes += 1;
+        if !prepared.hits_box(&node.min, &node.max) {
+            continue;
+        }
+        if node.is_leaf() {
+            let first = node.index as usize;
+            for t in &bvh.triangles()[first..first + node.triangle_count() as usize] {
+                stats.triangles += 1;
+                if t.intersect(&prepared).is_some() {
+                    return (true, stats);
+                }
+            }
+        } else {
+            let right_first = u32::from(coin(ray_index, u64::from(index)));
+            stack[len] = node.index + 1 - right_first;
+            stack[len + 1] = node.index + right_first;
+            len += 2;
+        }
+    }
+    (false, stats)
+}
+
+struct Candidate {
+    name: &'static str,
+    bvh: Bvh,
+    build_s: f64,
+}
+
+fn sum_stats(per_ray: &[(bool, TraversalStats)]) -> Counts {
+    let mut counts = Counts {
+        rays: per_ray.len() as u64,
+        ..Counts::default()
+    };
+    for &(hit, stats) in per_ray {
+        counts.occluded += u64::from(hit);
+        counts.stats += stats;
+    }
+    counts
+}
+
+/// Run the comparison on `scene`.
+///
+/// # Errors
+/// A failed build, a blob that cannot be encoded, or methods that disagree.
+pub fn run_bench(
+    scene: &Scene,
+    scene_name: &str,
+    config: &BenchConfig,
+    progress: &mut dyn Progress,
+) -> Result<BenchReport, BenchError> {
+    let mut stages = Stages::default();
+    progress.stage("SAH build");
+    // The first build in a process also pays for starting the thread pool
+    // and faulting in fresh memory; the stages after it do not, so the SAH
+    // time is that of a second, warm build.
+    build_sah(&scene.triangles, &config.srdh.sah)?;
+    let (sah, sah_s) = timed(|| build_sah(&scene.triangles, &config.srdh.sah));
+    let sah = sah?;
+    stages.sah_s = sah_s;
+    progress.stage("rendering the training rays");
+    let (train, train_rays_s) =
+        timed(|| shadow_rays(scene, &sah.view(), config.train_res, config.train_seed));
+    stages.train_rays_s = train_rays_s;
+    let test_rays = match &config.test_rays {
+        Some(rays) => rays.clone(),
+        None => {
+            progress.stage("rendering the test rays");
+            shadow_rays(scene, &sah.view(), config.test_res, config.test_seed)
+        }
+    };
+    progress.stage("all-hits trace of the training rays");
+    let (hits, all_hits_s) = timed(|| AllHits::trace(&sah, &train));
+    stages.all_hits_s = all_hits_s;
+
+    let mut candidates = Vec::new();
+    for (name, kernel) in [
+        ("sah-left", Kernel::LeftFirst),
+        ("sah-right", Kernel::RightFirst),
+        ("sah-ftb", Kernel::FrontToBack),
+        ("sah-btf", Kernel::BackToFront),
+    ] {
+        let mut bvh = sah.clone();
+        bvh.set_kernels(|_, _| kernel);
+        candidates.push(Candidate {
+            name,
+            bvh,
+            build_s: sah_s,
+        });
+    }
+    let bake = |kernels: KernelSet| BakeConfig {
+        kernels,
+        srdh: config.srdh,
+        kernel_passes: config.kernel_passes,
+        ..BakeConfig::default()
+    };
+    progress.stage("ordered: kernels for the SAH tree");
+    let (ordered, ordered_s) = timed(|| crate::bake::ordered(&sah, &train, &hits, &bake(KernelSet::All)));
+    stages.ordered_s = ordered_s;
+    let preprocessing = sah_s + train_rays_s + all_hits_s;
+    candidates.push(Candidate {
+        name: "ordered",
+        bvh: ordered,
+        build_s: preprocessing + ordered_s,
+    });
+    let srdh = |rays: &[Ray], hits: &AllHits, set: KernelSet| srdh_stage(scene, rays, hits, &bake(set));
+    progress.stage("SRDH build (lr kernels)");
+    let (lr, srdh_lr_s) = timed(|| srdh(&train, &hits, KernelSet::Lr));
+    stages.srdh_lr_s = srdh_lr_s;
+    candidates.push(Candidate {
+        name: "srdh-lr",
+        bvh: lr?,
+        build_s: preprocessing + srdh_lr_s,
+    });
+    progress.stage("SRDH build (all kernels)");
+    let (all, srdh_all_s) = timed(|| srdh(&train, &hits, KernelSet::All));
+    stages.srdh_all_s = srdh_all_s;
+    candidates.push(Candidate {
+        name: "srdh-all",
+        bvh: all?,
+        build_s: preprocessing + srdh_all_s,
+    });
+    if config.perfect {
+        progress.stage("SRDH build on the test rays (perfect information)");
+        let (perfect, perfect_s) = timed(|| {
+            let test_hits = AllHits::trace(&sah, &test_rays);
+            srdh(&test_rays, &test_hits, KernelSet::All)
+        });
+        candidates.push(Candidate {
+            name: "srdh-perfect",
+            bvh: perfect?,
+            build_s: sah_s + perfect_s,
+        });
+    }
+
+    progress.stage("counting the test rays");
+    let (reference_counts, reference) = count(&sah.view(), &test_rays);
+    let mut methods = Vec::new();
+    let mut timed_views = Vec::new();
+    for c in &candidates {
+        let (counts, answers) = count(&c.bvh.view(), &test_rays);
+        if let Some(ray) = answers.iter().zip(&reference).position(|(a, b)| a != b) {
+            return Err(BenchError::AnswersDiffer {
+                method: c.name.to_owned(),
+                ray,
+            });
+        }
+        methods.push(result(
+            c.name,
+            &counts,
+            c.build_s,
+            Some(encode_blob(c.bvh.view())?.len()),
+        ));
+        timed_views.push(methods.len() - 1);
+    }
+    let random: Vec<(bool, TraversalStats)> = test_rays
+        .par_iter()
+        .enumerate()
+        .map(|(i, r)| random_order_stats(&sah, r, i as u64))
+        .collect();
+    methods.insert(4, result("sah-random", &sum_stats(&random), sah_s, None));
+    for i in &mut timed_views {
+        if *i >= 4 {
+            *i += 1;
+        }
+    }
+    if config.perfect {
+        progress.stage("oracle lower bound");
+        let oracle: Vec<(bool, TraversalStats)> = test_rays
+            .par_iter()
+            .map(|r| (false, oracle_stats(&sah, r)))
+            .collect();
+        let mut counts = sum_stats(&oracle);
+        counts.occluded = reference_counts.occluded;
+        methods.push(result("oracle-sah", &counts, sah_s, None));
+    }
+
+    if config.timed_passes > 0 {
+        progress.stage("timing (one thread, methods interleaved)");
+        // Round-robin passes, so that drift in the machine's speed falls on
+        // every method alike.
+        let mut times: Vec<Vec<Duration>> = vec![Vec::new(); candidates.len()];
+        for _ in 0..config.timed_passes {
+            for (c, t) in candidates.iter().zip(&mut times) {
+                t.push(time_passes(&c.bvh.view(), &test_rays, 1, 1)?.median_pass);
+            }
+        }
+        for (slot, mut t) in timed_views.iter().zip(times) {
+            t.sort();
+            let median = t[t.len() / 2].as_secs_f64();
+            methods[*slot].mrays_per_s = Some(if median > 0.0 {
+                test_rays.len() as f64 / median / 1e6
+            } else {
+                0.0
+            });
+        }
+    }
+    Ok(BenchReport {
+        scene: scene_name.to_owned(),
+        triangles: scene.triangles.len(),
+        train_rays: train.len(),
+        test_rays: test_rays.len(),
+        occluded_fraction: reference_counts.occluded_fraction(),
+        methods,
+        stages,
+    })
+}
+
+fn result(name: &str, counts: &Counts, build_s: f64, bytes: Option<usize>) -> MethodResult {
+    MethodResult {
+        name: name.to_owned(),
+        nodes_per_ray: counts.nodes_per_ray(),
+        tris_per_ray: counts.triangles_per_ray(),
+        cost_per_ray: counts.cost_per_ray(),
+        mrays_per_s: None,
+        build_s,
+        bytes,
+        occluded: counts.occluded,
+    }
+}

@@ -1,0 +1,137 @@
+//! `srdh bake`
+
+use anyhow::Context;
+use srdh_build::bake::{bake, BakeConfig, Method};
+use srdh_build::blob::{encode_blob, write_blob};
+use srdh_build::sah::SahConfig;
+use srdh_build::scene::Scene;
+use srdh_build::srdh::{CostModel, KernelSet, SrdhConfig};
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Which tree and kernels to bake.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum MethodArg {
+    /// Binned SAH tree, every node left-first.
+    Sah,
+    /// SAH tree, each node's kernel chosen from training rays.
+    Ordered,
+    /// SRDH tree and kernels from training rays (the paper's three stages).
+    Srdh,
+}
+
+/// A kernel set.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum KernelsArg {
+    /// Left-first and right-first only.
+    Lr,
+    /// All four kernels (adds front-to-back and back-to-front).
+    All,
+}
+
+impl From<KernelsArg> for KernelSet {
+    fn from(k: KernelsArg) -> KernelSet {
+        match k {
+            KernelsArg::Lr => KernelSet::Lr,
+            KernelsArg::All => KernelSet::All,
+        }
+    }
+}
+
+/// Build parameters shared by `bake` and `bench`.
+#[derive(clap::Args, Clone, Copy)]
+pub struct BuildArgs {
+    /// SAH bins per axis.
+    #[arg(long, default_value_t = SahConfig::default().bins)]
+    pub bins: usize,
+    /// Most triangles per leaf.
+    #[arg(long, default_value_t = SahConfig::default().max_leaf_size)]
+    pub max_leaf: u32,
+    /// Pseudo-rays of SAH prior per node in the SRDH build.
+    #[arg(long, default_value_t = SrdhConfig::default().sah_weight)]
+    pub sah_weight: f64,
+    /// How the SRDH build prices a candidate child.
+    #[arg(long, value_enum, default_value_t = CostModelArg::Gated)]
+    pub cost_model: CostModelArg,
+}
+
+/// The SRDH build's child cost estimate.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum CostModelArg {
+    /// A visiting ray pays a box test, and |X| only when it crosses the child's box.
+    Gated,
+    /// The paper's formula verbatim: every visiting ray charges |X|.
+    Literal,
+}
+
+impl BuildArgs {
+    pub fn srdh_config(&self, kernels: KernelSet) -> SrdhConfig {
+        SrdhConfig {
+            sah: SahConfig {
+                bins: self.bins,
+                max_leaf_size: self.max_leaf,
+                ..SahConfig::default()
+            },
+            kernels,
+            sah_weight: self.sah_weight,
+            cost_model: match self.cost_model {
+                CostModelArg::Gated => CostModel::Gated,
+                CostModelArg::Literal => CostModel::Literal,
+            },
+        }
+    }
+}
+
+/// Bake a scene into a blob.
+#[derive(clap::Args)]
+pub struct Args {
+    /// The scene description (`scene.toml`).
+    scene: PathBuf,
+    /// Where to write the blob (replaced atomically).
+    #[arg(short, long)]
+    output: PathBuf,
+    /// What to bake.
+    #[arg(long, value_enum, default_value_t = MethodArg::Srdh)]
+    method: MethodArg,
+    /// Resolution N of the N×N training pre-render (ordered, srdh).
+    #[arg(long, default_value_t = BakeConfig::default().train_res)]
+    train_res: u32,
+    /// Kernels to choose from (ordered, srdh).
+    #[arg(long, value_enum, default_value_t = KernelsArg::All)]
+    kernels: KernelsArg,
+    #[command(flatten)]
+    build: BuildArgs,
+}
+
+pub fn run(args: &Args) -> anyhow::Result<()> {
+    let start = Instant::now();
+    let scene = Scene::load(&args.scene)?;
+    let load_s = start.elapsed().as_secs_f64();
+    let config = BakeConfig {
+        method: match args.method {
+            MethodArg::Sah => Method::Sah,
+            MethodArg::Ordered => Method::Ordered,
+            MethodArg::Srdh => Method::Srdh,
+        },
+        train_res: args.train_res,
+        kernels: args.kernels.into(),
+        srdh: args.build.srdh_config(args.kernels.into()),
+        ..BakeConfig::default()
+    };
+    let start = Instant::now();
+    let bvh = bake(&scene, &config).context("bake failed")?;
+    let bake_s = start.elapsed().as_secs_f64();
+    write_blob(&args.output, &bvh)?;
+    let bytes = encode_blob(bvh.view())?.len();
+    println!(
+        "baked {} triangles into {} nodes (depth {}, {:?}): {} in {}",
+        bvh.triangles().len(),
+        bvh.nodes().len(),
+        bvh.depth(),
+        args.method,
+        super::human_bytes(bytes as u64),
+        args.output.display()
+    );
+    println!("load {load_s:.3} s, bake {bake_s:.3} s");
+    Ok(())
+}

@@ -1,0 +1,140 @@
+//! `srdh bench`
+
+use super::bake::BuildArgs;
+use anyhow::Context;
+use indicatif::{ProgressBar, ProgressStyle};
+use srdh_build::bench::{run_bench, BenchConfig, BenchReport, Progress};
+use srdh_build::rayfile::read_rays;
+use srdh_build::scene::Scene;
+use srdh_build::srdh::KernelSet;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+/// Compare every method on a scene: train on a small pre-render, test on a
+/// larger one.
+#[derive(clap::Args)]
+pub struct Args {
+    /// The scene description (`scene.toml`).
+    scene: PathBuf,
+    /// Resolution N of the N×N training pre-render.
+    #[arg(long, default_value_t = 16)]
+    train_res: u32,
+    /// Resolution N of the N×N test render.
+    #[arg(long, default_value_t = 256)]
+    test_res: u32,
+    /// Test on this ray file instead of rendering the test rays.
+    #[arg(long)]
+    test_rays: Option<PathBuf>,
+    /// Timed passes per method (median reported).
+    #[arg(long, default_value_t = 5)]
+    passes: usize,
+    /// Skip `srdh-perfect` and `oracle-sah` (the slow bounds).
+    #[arg(long)]
+    no_perfect: bool,
+    /// Also write the report as JSON here.
+    #[arg(long)]
+    json: Option<PathBuf>,
+    #[command(flatten)]
+    build: BuildArgs,
+}
+
+/// A spinner on stderr naming the running stage (hidden when stderr is not a
+/// terminal).
+pub struct Spinner(ProgressBar);
+
+impl Spinner {
+    pub fn new() -> Spinner {
+        let bar = ProgressBar::new_spinner();
+        bar.set_style(ProgressStyle::with_template("{spinner} {elapsed:>4} {msg}").unwrap_or_else(|_| ProgressStyle::default_spinner()));
+        bar.enable_steady_tick(Duration::from_millis(120));
+        Spinner(bar)
+    }
+}
+
+impl Progress for Spinner {
+    fn stage(&mut self, name: &str) {
+        self.0.set_message(name.to_owned());
+    }
+}
+
+impl Drop for Spinner {
+    fn drop(&mut self) {
+        self.0.finish_and_clear();
+    }
+}
+
+pub fn run(args: &Args) -> anyhow::Result<()> {
+    let scene = Scene::load(&args.scene)?;
+    let name = scene_name(&args.scene);
+    let config = BenchConfig {
+        train_res: args.train_res,
+        test_res: args.test_res,
+        test_rays: args.test_rays.as_deref().map(read_rays).transpose()?,
+        srdh: args.build.srdh_config(KernelSet::All),
+        timed_passes: args.passes,
+        perfect: !args.no_perfect,
+        ..BenchConfig::default()
+    };
+    let report = run_bench(&scene, &name, &config, &mut Spinner::new())?;
+    print_report(&report, args.train_res);
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string_pretty(&report)?;
+        srdh_build::atomic::write_atomic(path, |w| w.write_all(text.as_bytes()))
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    Ok(())
+}
+
+/// The scene's name: its directory's name for `…/NAME/scene.toml`, else the
+/// file stem.
+pub fn scene_name(path: &Path) -> String {
+    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned());
+    match (stem.as_deref(), path.parent().and_then(Path::file_name)) {
+        (Some("scene"), Some(dir)) => dir.to_string_lossy().into_owned(),
+        (Some(stem), _) => stem.to_owned(),
+        _ => "scene".to_owned(),
+    }
+}
+
+/// The comparison table.
+pub fn print_report(report: &BenchReport, train_res: u32) {
+    println!(
+        "{}: {} triangles; {} test rays, {:.1}% occluded; trained on {} rays ({train_res}×{train_res} pre-render)",
+        report.scene,
+        report.triangles,
+        report.test_rays,
+        100.0 * report.occluded_fraction,
+        report.train_rays
+    );
+    let best = report.best_fixed_sah().map_or(f64::NAN, |m| m.cost_per_ray);
+    println!(
+        "{:<13} {:>9} {:>9} {:>9} {:>10} {:>8} {:>8} {:>10}",
+        "method", "nodes/ray", "tris/ray", "cost/ray", "vs best", "Mrays/s", "build s", "bytes"
+    );
+    for m in &report.methods {
+        println!(
+            "{:<13} {:>9.2} {:>9.2} {:>9.2} {:>+9.1}% {:>8} {:>8.3} {:>10}",
+            m.name,
+            m.nodes_per_ray,
+            m.tris_per_ray,
+            m.cost_per_ray,
+            100.0 * (m.cost_per_ray / best - 1.0),
+            m.mrays_per_s.map_or("-".to_owned(), |v| format!("{v:.2}")),
+            m.build_s,
+            m.bytes.map_or("-".to_owned(), |b| b.to_string()),
+        );
+    }
+    let s = &report.stages;
+    let all = s.sah_s + s.train_rays_s + s.all_hits_s + s.srdh_all_s;
+    println!(
+        "stages: SAH {:.3} s, training render {:.3} s, all-hits {:.3} s, SRDH(all) {:.3} s = {:.2}× SAH; all preprocessing {:.3} s = {:.2}× SAH",
+        s.sah_s,
+        s.train_rays_s,
+        s.all_hits_s,
+        s.srdh_all_s,
+        s.srdh_all_s / s.sah_s,
+        all,
+        all / s.sah_s
+    );
+    println!("cost = box tests + triangle tests per ray; \"vs best\" compares with the cheapest fixed-order SAH baseline");
+}

@@ -1,0 +1,33 @@
+//! `srdh rays`
+
+use anyhow::Context;
+use srdh_build::rayfile::write_rays;
+use srdh_build::raygen::shadow_rays;
+use srdh_build::sah::{build_sah, SahConfig};
+use srdh_build::scene::Scene;
+use std::path::PathBuf;
+
+/// Generate the shadow rays of an N×N render.
+#[derive(clap::Args)]
+pub struct Args {
+    /// The scene description (`scene.toml`).
+    scene: PathBuf,
+    /// Image resolution N (N×N primary rays).
+    #[arg(long, default_value_t = 256)]
+    res: u32,
+    /// Where to write the rays (replaced atomically).
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Seed of the area-light samples.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+}
+
+pub fn run(args: &Args) -> anyhow::Result<()> {
+    let scene = Scene::load(&args.scene)?;
+    let bvh = build_sah(&scene.triangles, &SahConfig::default()).context("SAH build failed")?;
+    let rays = shadow_rays(&scene, &bvh.view(), args.res, args.seed);
+    write_rays(&args.output, &rays)?;
+    println!("{} shadow rays ({}×{} render) written to {}", rays.len(), args.res, args.res, args.output.display());
+    Ok(())
+}

@@ -1,0 +1,67 @@
+//! `srdh trace`
+
+use anyhow::Context;
+use srdh_build::eval::{count, time_passes};
+use srdh_build::rayfile::{parse_rays, write_occ};
+use srdh_core::BvhView;
+use std::path::PathBuf;
+
+/// Trace a ray set through a blob.
+#[derive(clap::Args)]
+pub struct Args {
+    /// The blob (mapped, validated, then traced in place).
+    blob: PathBuf,
+    /// The rays (`*.rays`, mapped).
+    rays: PathBuf,
+    /// Write the answers here (`*.occ`: one byte per ray, 1 occluded).
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+    /// Threads for the timed passes.
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
+    /// Timed passes; the median is reported.
+    #[arg(long, default_value_t = 5)]
+    passes: usize,
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(args: &Args) -> anyhow::Result<()> {
+    let blob_map = super::map_file(&args.blob)?;
+    let bvh = BvhView::from_bytes(&blob_map)
+        .with_context(|| format!("{} is not a valid srdh blob", args.blob.display()))?;
+    let rays_map = super::map_file(&args.rays)?;
+    let rays = parse_rays(&rays_map).with_context(|| format!("{} is not a valid ray file", args.rays.display()))?;
+    let (counts, answers) = count(&bvh, rays);
+    let timing = time_passes(&bvh, rays, args.passes, args.threads).context("cannot start the trace threads")?;
+    if let Some(path) = &args.output {
+        write_occ(path, &answers)?;
+    }
+    if args.json {
+        let out = serde_json::json!({
+            "rays": counts.rays,
+            "occluded": counts.occluded,
+            "occluded_fraction": counts.occluded_fraction(),
+            "nodes_per_ray": counts.nodes_per_ray(),
+            "tris_per_ray": counts.triangles_per_ray(),
+            "mrays_per_s": timing.mrays_per_s(),
+            "seconds": timing.median_pass.as_secs_f64(),
+        });
+        println!("{out}");
+    } else {
+        println!("rays            {}", counts.rays);
+        println!("occluded        {} ({:.2}%)", counts.occluded, 100.0 * counts.occluded_fraction());
+        println!("nodes/ray       {:.2}", counts.nodes_per_ray());
+        println!("triangles/ray   {:.2}", counts.triangles_per_ray());
+        println!(
+            "Mrays/s         {:.2} ({} thread{}, median of {} passes, {:.4} s/pass)",
+            timing.mrays_per_s(),
+            timing.threads,
+            if timing.threads == 1 { "" } else { "s" },
+            timing.passes,
+            timing.median_pass.as_secs_f64()
+        );
+    }
+    Ok(())
+}
