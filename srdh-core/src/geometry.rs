@@ -98,6 +98,13 @@ impl Triangle {
     /// edge or vertex of a closed mesh hits at least one of the triangles that
     /// share it. Degenerate (zero-area) triangles and rays in the triangle's
     /// plane never hit.
+    ///
+    /// A hit also requires the segment to touch the triangle's own bounding
+    /// box by [`PreparedRay::hits_box`]. The computed `t` can be off by much
+    /// more than the box test's rounding (grazing rays, origins on the plane),
+    /// and the box test is monotone in the box, so this makes a BVH whose
+    /// boxes contain their triangles give exactly the answer of testing every
+    /// triangle.
     #[inline]
     #[must_use]
     pub fn intersect(&self, ray: &PreparedRay) -> Option<f32> {
@@ -114,13 +121,13 @@ impl Triangle {
         let by = b[ky] - s.sy * b[kz];
         let cx = c[kx] - s.sx * c[kz];
         let cy = c[ky] - s.sy * c[kz];
-        let mut u = cx * by - cy * bx;
-        let mut v = ax * cy - ay * cx;
-        let mut w = bx * ay - by * ax;
-        // On an edge in single precision: redo the edge functions in double,
-        // which is exact for these products, so the edge decision is consistent
-        // between the two triangles that share it.
-        if u == 0.0 || v == 0.0 || w == 0.0 {
+        let (u, v, w) = (cx * by - cy * bx, ax * cy - ay * cx, bx * ay - by * ax);
+        // Rounding is monotonic, so each edge function has its exact sign or
+        // is zero. On an edge in single precision, redo the edge functions in
+        // double, where these products are exact, so that the two triangles
+        // sharing the edge decide consistently (and a tiny value does not
+        // round to zero and lose its sign).
+        let inside = if u == 0.0 || v == 0.0 || w == 0.0 {
             let (ax, ay, bx, by, cx, cy) = (
                 f64::from(ax),
                 f64::from(ay),
@@ -129,24 +136,49 @@ impl Triangle {
                 f64::from(cx),
                 f64::from(cy),
             );
-            u = (cx * by - cy * bx) as f32;
-            v = (ax * cy - ay * cx) as f32;
-            w = (bx * ay - by * ax) as f32;
-        }
-        if (u < 0.0 || v < 0.0 || w < 0.0) && (u > 0.0 || v > 0.0 || w > 0.0) {
+            edge_signs_agree(cx * by - cy * bx, ax * cy - ay * cx, bx * ay - by * ax)
+        } else {
+            edge_signs_agree(u, v, w)
+        };
+        if !inside {
             return None;
         }
-        let det = u + v + w;
-        if det == 0.0 || !det.is_finite() {
+        // The edge tests decided *whether* the line meets the triangle; the
+        // hit parameter comes from the plane equation in double precision,
+        // where the vertex-minus-origin differences are exact. So a hit at
+        // exactly `tmin` or `tmax` (an origin on the triangle's plane, say) is
+        // decided as an exact evaluation decides it, not by the rounding of
+        // the sheared frame. Only triangles that pass the edge tests get here.
+        let wide = |p: [f32; 3]| glam::DVec3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
+        let origin = wide(ray.origin.to_array());
+        let (a, b, c) = (
+            wide(self.v[0]) - origin,
+            wide(self.v[1]) - origin,
+            wide(self.v[2]) - origin,
+        );
+        let normal = (b - a).cross(c - a);
+        let denominator = normal.dot(wide(ray.dir.to_array()));
+        if denominator == 0.0 || !denominator.is_finite() {
             return None;
         }
-        let az = s.sz * a[kz];
-        let bz = s.sz * b[kz];
-        let cz = s.sz * c[kz];
-        let t = (u * az + v * bz + w * cz) / det;
-        // NaN fails both comparisons: no hit.
-        (t >= ray.tmin && t <= ray.tmax).then_some(t)
+        let t = normal.dot(a) / denominator;
+        // A NaN `t` fails the range test: no hit. The triangle's own box test
+        // makes the answer exactly that of a tree whose boxes contain their
+        // triangles (the box test is monotone in the box).
+        (t >= f64::from(ray.tmin) && t <= f64::from(ray.tmax) && ray.hits_box(&self.min(), &self.max()))
+            .then_some(t as f32)
     }
+}
+
+/// The line meets the triangle when the three edge functions do not have
+/// strictly opposite signs; all three zero is a degenerate case the
+/// determinant rejects later.
+#[inline]
+fn edge_signs_agree<T: PartialOrd + Default>(u: T, v: T, w: T) -> bool {
+    let zero = T::default();
+    let any_negative = u < zero || v < zero || w < zero;
+    let any_positive = u > zero || v > zero || w > zero;
+    !(any_negative && any_positive) && (any_negative || any_positive)
 }
 
 /// The per-ray constants of the watertight triangle test.
@@ -157,19 +189,22 @@ pub(crate) struct Shear {
     kz: usize,
     sx: f32,
     sy: f32,
-    sz: f32,
 }
 
-/// `1 + 2·γ(3)` with `γ(n) = n·ε / (1 − n·ε)`, `ε = 2⁻²⁴`: widening the far
-/// slab distance by this makes the box test conservative against rounding
-/// (Ize, "Robust BVH Ray Traversal", JCGT 2013), so a box never rejects a ray
-/// that hits a triangle inside it.
-const FAR_WIDEN: f32 = 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f32::EPSILON * 0.5);
+/// `2·γ(3)` with `γ(n) = n·ε / (1 − n·ε)`, `ε = 2⁻²⁴`: widening the far
+/// slab distance by this relative amount makes the box test conservative
+/// against rounding (Ize, "Robust BVH Ray Traversal", JCGT 2013). The near
+/// distance is lowered by the same amount, because it is also compared with
+/// `tmax`, against the triangle test's own rounded `t`: a hit at `t = tmax`
+/// on a box face must not be culled. So a box never rejects a ray that hits a
+/// triangle inside it.
+const WIDEN: f32 = 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f32::EPSILON * 0.5);
 
 /// A ray with everything the box and triangle tests need precomputed once.
 #[derive(Clone, Copy, Debug)]
 pub struct PreparedRay {
     origin: Vec3A,
+    dir: Vec3A,
     inv_dir: Vec3A,
     /// Lanes whose direction has its sign bit set (for the near/far planes).
     negative: BVec3A,
@@ -213,10 +248,10 @@ impl PreparedRay {
             kz,
             sx: dir[kx] * sz,
             sy: dir[ky] * sz,
-            sz,
         };
         PreparedRay {
             origin,
+            dir,
             inv_dir: dir.recip(),
             negative,
             negative_bits,
@@ -258,7 +293,11 @@ impl PreparedRay {
         let far_plane = Vec3A::select(self.negative, min, max);
         let near = (near_plane - self.origin) * self.inv_dir;
         let far = (far_plane - self.origin) * self.inv_dir;
-        let far = far + far.abs() * FAR_WIDEN;
+        // The magnitude is clamped so that an infinite distance stays
+        // infinite (`inf − inf` would be a NaN, which the selects below would
+        // take for "inside the slab").
+        let near = near - near.abs().min(Vec3A::splat(f32::MAX)) * WIDEN;
+        let far = far + far.abs().min(Vec3A::splat(f32::MAX)) * WIDEN;
         let tmin = Vec3A::splat(self.tmin);
         let tmax = Vec3A::splat(self.tmax);
         // `cmpgt`/`cmplt` are false for NaN, so a NaN lane falls back to tmin/tmax.
@@ -292,7 +331,12 @@ mod tests {
     fn triangle_range_is_inclusive_at_both_ends() {
         let tri = Triangle::new([0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [0.0, 1.0, 1.0]);
         let at = |tmin, tmax| {
-            tri.intersect(&PreparedRay::new(&Ray::new([0.25, 0.25, 0.0], [0.0, 0.0, 1.0], tmin, tmax)))
+            tri.intersect(&PreparedRay::new(&Ray::new(
+                [0.25, 0.25, 0.0],
+                [0.0, 0.0, 1.0],
+                tmin,
+                tmax,
+            )))
         };
         assert!(at(1.0, 1.0).is_some());
         assert!(at(0.0, 1.0).is_some());
@@ -322,15 +366,28 @@ mod tests {
         assert!(ok.is_traceable());
         for bad in [
             Ray { dir: [0.0; 3], ..ok },
-            Ray { dir: [f32::NAN, 0.0, 1.0], ..ok },
-            Ray { dir: [f32::INFINITY, 0.0, 1.0], ..ok },
-            Ray { origin: [f32::NEG_INFINITY, 0.0, 0.0], ..ok },
+            Ray {
+                dir: [f32::NAN, 0.0, 1.0],
+                ..ok
+            },
+            Ray {
+                dir: [f32::INFINITY, 0.0, 1.0],
+                ..ok
+            },
+            Ray {
+                origin: [f32::NEG_INFINITY, 0.0, 0.0],
+                ..ok
+            },
             Ray { tmin: f32::NAN, ..ok },
             Ray { tmax: f32::NAN, ..ok },
             Ray { tmin: 2.0, ..ok },
         ] {
             assert!(!bad.is_traceable(), "{bad:?}");
         }
-        assert!(Ray { tmax: f32::INFINITY, ..ok }.is_traceable());
+        assert!(Ray {
+            tmax: f32::INFINITY,
+            ..ok
+        }
+        .is_traceable());
     }
 }

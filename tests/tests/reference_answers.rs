@@ -136,8 +136,15 @@ fn check_scene(shared: &Path, name: &str) -> Vec<String> {
                 "{name} {method:?} vs {reference}: unexplained mismatches at rays {:?}",
                 &tally.unexplained[..tally.unexplained.len().min(10)]
             );
+            // Embree accepts `tmin < t`, we (and the brute force) `tmin <= t`:
+            // FORMATS.md documents those rays; only the rest count.
+            let exempt = if reference == "embree" {
+                tally.reasons[1]
+            } else {
+                0
+            };
             assert!(
-                tally.mismatches * 10_000 <= rays.len(),
+                (tally.mismatches - exempt) * 10_000 <= rays.len(),
                 "{name} {method:?} vs {reference}: {} mismatches in {} rays",
                 tally.mismatches,
                 rays.len()
