@@ -126,3 +126,33 @@ pub fn bake(scene: &Scene, config: &BakeConfig) -> Result<Bvh, BuildError> {
         _ => srdh_stage(scene, &rays, &hits, config),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{Camera, Light};
+    use srdh_core::Triangle;
+
+    #[test]
+    fn every_method_bakes_empty_and_degenerate_scenes() {
+        let camera = Camera {
+            eye: [0.0, 0.0, 5.0],
+            target: [0.0; 3],
+            up: [0.0, 1.0, 0.0],
+            fov_y_deg: 60.0,
+        };
+        let lights = vec![Light::Point { position: [0.0, 3.0, 0.0] }];
+        let sliver = Triangle::new([0.0; 3], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]);
+        for triangles in [vec![], vec![sliver; 3]] {
+            let scene = Scene {
+                triangles,
+                camera,
+                lights: lights.clone(),
+            };
+            for method in [Method::Sah, Method::Ordered, Method::Srdh] {
+                let bvh = bake(&scene, &BakeConfig { method, ..BakeConfig::default() }).unwrap();
+                assert_eq!(bvh.triangles().len(), scene.triangles.len(), "{method:?}");
+            }
+        }
+    }
+}

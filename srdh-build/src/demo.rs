@@ -1226,10 +1226,7 @@ mod tests {
         assert_eq!(floats(&cam["eye"]), scene.camera.eye);
         assert_eq!(floats(&cam["target"]), scene.camera.target);
         assert_eq!(floats(&cam["up"]), scene.camera.up);
-        assert_eq!(
-            cam["fov_y_deg"].as_float().unwrap(),
-            scene.camera.fov_y_deg
-        );
+        assert_eq!(cam["fov_y_deg"].as_float().unwrap(), scene.camera.fov_y_deg);
         let lights = value["lights"].as_array().unwrap();
         assert_eq!(lights.len(), scene.lights.len());
         for (l, want) in lights.iter().zip(&scene.lights) {

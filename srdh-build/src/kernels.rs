@@ -14,7 +14,7 @@ use crate::srdh::KernelSet;
 use crate::tree::Bvh;
 use rayon::prelude::*;
 use srdh_core::{Kernel, Node, PreparedRay, Ray};
-use std::sync::atomic::{AtomicU8, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
 
 /// Below this many rays a subtree is solved on one thread.
 const PARALLEL_RAYS: usize = 2048;
@@ -110,6 +110,9 @@ struct Solver<'a> {
     rays: &'a [PreparedRay],
     index: HitIndex,
     kernels: Vec<AtomicU8>,
+    /// Whether the rays told the kernels apart at the node (not all of them
+    /// priced it the same).
+    informed: Vec<AtomicBool>,
     set: Option<KernelSet>,
     costs: Costs,
 }
@@ -206,12 +209,17 @@ impl Solver<'_> {
             };
             if !cross.is_empty() {
                 let mut best = total(current);
+                let mut worst = best;
                 for &k in set.kernels() {
                     let c = total(k);
+                    worst = worst.max(c);
                     if c < best {
                         best = c;
                         kernel = k;
                     }
+                }
+                if best < worst {
+                    self.informed[node_index as usize].store(true, Ordering::Relaxed);
                 }
                 self.kernels[node_index as usize].store(kernel as u8, Ordering::Relaxed);
             }
@@ -240,6 +248,7 @@ fn solver<'a>(
             .iter()
             .map(|n| AtomicU8::new(n.kernel() as u8))
             .collect(),
+        informed: bvh.nodes().iter().map(|_| AtomicBool::new(false)).collect(),
         set,
         costs,
     }
@@ -262,6 +271,11 @@ fn root_rays(bvh: &Bvh, rays: &[PreparedRay]) -> Vec<u32> {
 /// kernel is chosen knowing its subtrees' costs under their chosen kernels,
 /// weighted by the rays that visit it under the kernels of the previous
 /// pass. `passes` rounds (2 is plenty; each is one sweep).
+///
+/// Where the rays do not tell the kernels apart (no ray crosses the node, or
+/// every kernel prices it the same), the node takes its parent's kernel: the
+/// best order depends mostly on where the lights are, which neighbouring
+/// nodes share.
 pub fn choose_kernels(
     bvh: &mut Bvh,
     rays: &[Ray],
@@ -270,15 +284,31 @@ pub fn choose_kernels(
     costs: Costs,
     passes: usize,
 ) {
+    if bvh.nodes().is_empty() {
+        return;
+    }
     let prepared: Vec<PreparedRay> = rays.par_iter().map(PreparedRay::new).collect();
     for _ in 0..passes {
-        let chosen: Vec<Kernel> = {
+        let (mut chosen, informed): (Vec<Kernel>, Vec<bool>) = {
             let s = solver(bvh, &prepared, hits, Some(set), costs);
             let cross = root_rays(bvh, &prepared);
             let visits = vec![true; cross.len()];
             s.solve(0, &cross, &visits);
-            (0..bvh.nodes().len() as u32).map(|n| s.kernel(n)).collect()
+            (0..bvh.nodes().len())
+                .map(|n| (s.kernel(n as u32), s.informed[n].load(Ordering::Relaxed)))
+                .unzip()
         };
+        // Parents precede children, so one forward sweep propagates.
+        for i in 0..bvh.nodes().len() {
+            let node = bvh.nodes()[i];
+            if !node.is_leaf() {
+                for child in [node.index as usize, node.index as usize + 1] {
+                    if !informed[child] {
+                        chosen[child] = chosen[i];
+                    }
+                }
+            }
+        }
         bvh.set_kernels(|i, _| chosen[i]);
     }
 }

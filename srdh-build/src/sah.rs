@@ -287,13 +287,13 @@ impl Bins {
 
 /// The best binned split: the primitives in bins `..=last_left_bin` go left.
 #[derive(Clone, Copy, Debug)]
-struct Split {
+pub(crate) struct Split {
     binning: Binning,
     last_left_bin: usize,
-    cost: f32,
+    pub(crate) cost: f32,
 }
 
-fn best_split(prims: &[Prim], bounds: &Aabb, centroids: &Aabb, config: &SahConfig) -> Option<Split> {
+pub(crate) fn best_split(prims: &[Prim], bounds: &Aabb, centroids: &Aabb, config: &SahConfig) -> Option<Split> {
     let binnings = [0, 1, 2].map(|axis| Binning::new(centroids, axis, config.bins));
     if binnings.iter().all(Option::is_none) {
         return None;

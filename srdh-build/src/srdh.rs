@@ -89,6 +89,18 @@ pub struct SrdhConfig {
     pub cost_model: CostModel,
     /// Pseudo-rays of SAH prior added at every node.
     pub sah_weight: f64,
+    /// When a node that fits in a leaf becomes one.
+    pub leaf_rule: LeafRule,
+}
+
+/// The leaf criterion of the SRDH build.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LeafRule {
+    /// When the leaf's price for the node's rays is no more than the best
+    /// split's.
+    Rays,
+    /// When the SAH says so (leaf cost no more than the best SAH split's).
+    Sah,
 }
 
 impl Default for SrdhConfig {
@@ -97,7 +109,8 @@ impl Default for SrdhConfig {
             sah: SahConfig::default(),
             kernels: KernelSet::All,
             cost_model: CostModel::Gated,
-            sah_weight: 1.0,
+            sah_weight: 4.0,
+            leaf_rule: LeafRule::Sah,
         }
     }
 }
@@ -481,8 +494,19 @@ fn build_node(
     };
     let (mid, axis, kernel) = match choice {
         Some(choice) => {
-            if fits && price_leaf(ctx, prims, start as usize, &rays) <= choice.cost {
-                return leaf(prims, start, bounds);
+            if fits {
+                let by_rays = price_leaf(ctx, prims, start as usize, &rays) <= choice.cost;
+                let by_sah = || {
+                    sah::best_split(prims, &bounds, &centroids, config)
+                        .is_none_or(|split| config.triangle_cost * n as f32 <= split.cost)
+                };
+                let leaf_is_cheaper = match ctx.config.leaf_rule {
+                    LeafRule::Rays => by_rays,
+                    LeafRule::Sah => by_sah(),
+                };
+                if leaf_is_cheaper {
+                    return leaf(prims, start, bounds);
+                }
             }
             let b = choice.binning;
             let mid = partition(prims, |p| b.bin(p.centroid()) <= choice.last_left_bin);

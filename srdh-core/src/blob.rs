@@ -29,9 +29,7 @@ use rkyv::vec::{ArchivedVec, VecResolver};
 use rkyv::{Archive, Place, Portable, Serialize};
 
 #[cfg(target_endian = "big")]
-compile_error!(
-    "srdh blobs are little-endian and mapped in place: big-endian targets are not supported"
-);
+compile_error!("srdh blobs are little-endian and mapped in place: big-endian targets are not supported");
 
 /// The first eight bytes of every blob.
 pub const MAGIC: [u8; 8] = *b"SRDHBVH\0";
@@ -267,17 +265,19 @@ fn le_u32(bytes: &[u8], at: usize) -> u32 {
 /// Check the header, the buffer's length and alignment, and the checksum;
 /// return the payload.
 fn payload(bytes: &[u8]) -> Result<&[u8], BlobError> {
+    if bytes.len() < HEADER_LEN {
+        return Err(BlobError::Truncated {
+            needed: HEADER_LEN as u64,
+            found: bytes.len(),
+        });
+    }
+    // After the length check: a short (say empty) slice has no meaningful
+    // address, and "truncated" is the useful answer for it.
     let offset = bytes.as_ptr() as usize % BLOB_ALIGN;
     if offset != 0 {
         return Err(BlobError::Misaligned {
             required: BLOB_ALIGN,
             offset,
-        });
-    }
-    if bytes.len() < HEADER_LEN {
-        return Err(BlobError::Truncated {
-            needed: HEADER_LEN as u64,
-            found: bytes.len(),
         });
     }
     if bytes[0..8] != MAGIC {
@@ -330,8 +330,8 @@ impl<'a> BvhView<'a> {
     /// The first problem found, as a [`BlobError`].
     pub fn from_bytes(bytes: &'a [u8]) -> Result<BvhView<'a>, BlobError> {
         let payload = payload(bytes)?;
-        let archived = rkyv::api::low::access::<ArchivedBvh, Failure>(payload)
-            .map_err(|_| BlobError::InvalidArchive)?;
+        let archived =
+            rkyv::api::low::access::<ArchivedBvh, Failure>(payload).map_err(|_| BlobError::InvalidArchive)?;
         let view = BvhView::new(archived.nodes.as_slice(), archived.triangles.as_slice())?;
         if view.depth() != archived.depth.to_native() {
             return Err(BlobError::DepthMismatch {

@@ -1,7 +1,8 @@
 //! Rays, triangles, and the two intersection tests traversal is made of.
 
 use bytemuck::{Pod, Zeroable};
-use glam::{BVec3A, Vec3A};
+use crate::Node;
+use glam::{BVec3A, Vec3A, Vec4};
 
 /// A ray segment: points `origin + t·dir` with `tmin <= t <= tmax`.
 ///
@@ -279,31 +280,44 @@ impl PreparedRay {
 
     /// Whether the segment `[tmin, tmax]` touches the box `[min, max]`
     /// (boundaries included).
-    ///
-    /// Near and far planes are chosen by the direction's sign, so a zero
-    /// direction component gives `±inf` or, for an origin exactly on a plane,
-    /// `0·inf = NaN`; the selects below ignore a NaN, which is right: such a
-    /// ray runs inside the closed slab for every `t`.
     #[inline]
     #[must_use]
     pub fn hits_box(&self, min: &[f32; 3], max: &[f32; 3]) -> bool {
-        let min = Vec3A::from_array(*min);
-        let max = Vec3A::from_array(*max);
+        self.hits_bounds(Vec3A::from_array(*min), Vec3A::from_array(*max))
+    }
+
+    /// Whether the segment touches `node`'s box: [`PreparedRay::hits_box`]
+    /// with each corner fetched by one 16-byte load (the fourth lane, the
+    /// node's index or meta word, is ignored by every operation below).
+    #[inline(always)]
+    pub(crate) fn hits_node(&self, node: &Node) -> bool {
+        let words: &[f32; 8] = bytemuck::cast_ref(node);
+        let min = Vec3A::from_vec4(Vec4::from_slice(&words[..4]));
+        let max = Vec3A::from_vec4(Vec4::from_slice(&words[4..]));
+        self.hits_bounds(min, max)
+    }
+
+    /// The slab test. Near and far planes are chosen by the direction's sign,
+    /// so a zero direction component gives `±inf` or, for an origin exactly
+    /// on a plane, `0·inf = NaN`; the selects ignore a NaN lane, which is
+    /// right: such a ray runs inside the closed slab for every `t`.
+    #[inline(always)]
+    fn hits_bounds(&self, min: Vec3A, max: Vec3A) -> bool {
         let near_plane = Vec3A::select(self.negative, max, min);
         let far_plane = Vec3A::select(self.negative, min, max);
         let near = (near_plane - self.origin) * self.inv_dir;
         let far = (far_plane - self.origin) * self.inv_dir;
-        // The magnitude is clamped so that an infinite distance stays
-        // infinite (`inf − inf` would be a NaN, which the selects below would
-        // take for "inside the slab").
-        let near = near - near.abs().min(Vec3A::splat(f32::MAX)) * WIDEN;
-        let far = far + far.abs().min(Vec3A::splat(f32::MAX)) * WIDEN;
         let tmin = Vec3A::splat(self.tmin);
         let tmax = Vec3A::splat(self.tmax);
         // `cmpgt`/`cmplt` are false for NaN, so a NaN lane falls back to tmin/tmax.
-        let near = Vec3A::select(near.cmpgt(tmin), near, tmin);
-        let far = Vec3A::select(far.cmplt(tmax), far, tmax);
-        near.max_element() <= far.min_element()
+        let near = Vec3A::select(near.cmpgt(tmin), near, tmin).max_element();
+        let far = Vec3A::select(far.cmplt(tmax), far, tmax).min_element();
+        // Widening is monotone, so widening the extremes once is the same as
+        // widening every lane (and widening tmin/tmax too only loosens the
+        // test). An infinite extreme widens to NaN exactly when the box lies
+        // outside a slab the ray runs parallel to (near = +inf, far = −inf),
+        // and NaN fails the comparison: rejected, as it must be.
+        near - near.abs() * WIDEN <= far + far.abs() * WIDEN
     }
 }
 

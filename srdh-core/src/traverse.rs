@@ -73,7 +73,7 @@ fn traverse<C: Counter>(bvh: &BvhView<'_>, ray: &PreparedRay, counter: &mut C) -
         // `BvhView` proved every child index is below `nodes.len()`.
         let node = unsafe { nodes.get_unchecked(index as usize) };
         counter.node();
-        if ray.hits_box(&node.min, &node.max) {
+        if ray.hits_node(node) {
             let count = node.triangle_count();
             if count == 0 {
                 let first_is_right = right_first(node, ray);

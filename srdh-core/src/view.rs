@@ -125,7 +125,10 @@ impl fmt::Display for TreeError {
                 write!(f, "{count} triangles exceed the limit of {limit}")
             }
             TreeError::EmptyMismatch { nodes, triangles } => {
-                write!(f, "{nodes} nodes but {triangles} triangles: only an empty tree may have either count zero")
+                write!(
+                    f,
+                    "{nodes} nodes but {triangles} triangles: only an empty tree may have either count zero"
+                )
             }
             TreeError::BadBounds { node } => write!(f, "node {node} has a non-finite or inverted box"),
             TreeError::ChildOutsideParent { node } => {
@@ -133,14 +136,25 @@ impl fmt::Display for TreeError {
             }
             TreeError::BadAxis { node } => write!(f, "inner node {node} has axis bits 3"),
             TreeError::LeafFlagsSet { node } => write!(f, "leaf {node} has axis or kernel bits set"),
-            TreeError::ChildOutOfOrder { node, found, expected } => write!(
+            TreeError::ChildOutOfOrder {
+                node,
+                found,
+                expected,
+            } => write!(
                 f,
                 "inner node {node} has children at {found}, pair preorder requires {expected}"
             ),
             TreeError::ChildOutOfRange { node, index } => {
-                write!(f, "inner node {node} has children at {index}, past the node array")
+                write!(
+                    f,
+                    "inner node {node} has children at {index}, past the node array"
+                )
             }
-            TreeError::LeafOutOfOrder { node, found, expected } => write!(
+            TreeError::LeafOutOfOrder {
+                node,
+                found,
+                expected,
+            } => write!(
                 f,
                 "leaf {node} starts at triangle {found}, leaf order requires {expected}"
             ),
@@ -322,7 +336,10 @@ fn validate(nodes: &[Node], triangles: &[Triangle]) -> Result<u32, TreeError> {
                     return Err(TreeError::NonFiniteTriangle { triangle: t });
                 }
                 if !box_contains(node, &tri.min(), &tri.max()) {
-                    return Err(TreeError::TriangleOutsideLeaf { triangle: t, node: index });
+                    return Err(TreeError::TriangleOutsideLeaf {
+                        triangle: t,
+                        node: index,
+                    });
                 }
             }
             next_triangle = end;

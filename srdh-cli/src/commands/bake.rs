@@ -5,7 +5,7 @@ use srdh_build::bake::{bake, BakeConfig, Method};
 use srdh_build::blob::{encode_blob, write_blob};
 use srdh_build::sah::SahConfig;
 use srdh_build::scene::Scene;
-use srdh_build::srdh::{CostModel, KernelSet, SrdhConfig};
+use srdh_build::srdh::{CostModel, KernelSet, LeafRule, SrdhConfig};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -53,6 +53,18 @@ pub struct BuildArgs {
     /// How the SRDH build prices a candidate child.
     #[arg(long, value_enum, default_value_t = CostModelArg::Gated)]
     pub cost_model: CostModelArg,
+    /// The SRDH build's leaf criterion.
+    #[arg(long, value_enum, default_value_t = LeafRuleArg::Sah)]
+    pub leaf_rule: LeafRuleArg,
+}
+
+/// The SRDH build's leaf criterion.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum LeafRuleArg {
+    /// A leaf when its price for the node's rays is no more than the best split's.
+    Rays,
+    /// A leaf when the SAH says so.
+    Sah,
 }
 
 /// The SRDH build's child cost estimate.
@@ -77,6 +89,11 @@ impl BuildArgs {
             cost_model: match self.cost_model {
                 CostModelArg::Gated => CostModel::Gated,
                 CostModelArg::Literal => CostModel::Literal,
+            },
+            leaf_rule: match self.leaf_rule {
+                LeafRuleArg::Rays => LeafRule::Rays,
+                LeafRuleArg::Sah => LeafRule::Sah,
+
             },
         }
     }

@@ -31,7 +31,8 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     if let Some(dir) = &args.export {
         std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
         let obj = dir.join("demo.obj");
-        write_atomic(&obj, |mut w| write_obj(&scene.triangles, &mut w)).with_context(|| format!("cannot write {}", obj.display()))?;
+        write_atomic(&obj, |mut w| write_obj(&scene.triangles, &mut w))
+            .with_context(|| format!("cannot write {}", obj.display()))?;
         let toml = dir.join("scene.toml");
         write_atomic(&toml, |w| w.write_all(demo_scene_toml("demo.obj").as_bytes()))
             .with_context(|| format!("cannot write {}", toml.display()))?;

@@ -14,9 +14,14 @@ pub struct Args {
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
     let map = super::map_file(&args.blob)?;
-    let bvh = BvhView::from_bytes(&map).with_context(|| format!("{} is not a valid srdh blob", args.blob.display()))?;
+    let bvh = BvhView::from_bytes(&map)
+        .with_context(|| format!("{} is not a valid srdh blob", args.blob.display()))?;
     let nodes = bvh.nodes();
-    let leaves: Vec<u32> = nodes.iter().filter(|n| n.is_leaf()).map(|n| n.triangle_count()).collect();
+    let leaves: Vec<u32> = nodes
+        .iter()
+        .filter(|n| n.is_leaf())
+        .map(|n| n.triangle_count())
+        .collect();
     let mut leaf_sizes = BTreeMap::new();
     for &size in &leaves {
         *leaf_sizes.entry(size).or_insert(0u64) += 1;
@@ -27,13 +32,26 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     }
     let triangles = bvh.triangles().len();
     println!("blob            {}", args.blob.display());
-    println!("bytes           {} ({})", map.len(), super::human_bytes(map.len() as u64));
+    println!(
+        "bytes           {} ({})",
+        map.len(),
+        super::human_bytes(map.len() as u64)
+    );
     println!("triangles       {triangles}");
     println!(
         "bytes/triangle  {:.1}",
-        if triangles == 0 { 0.0 } else { map.len() as f64 / triangles as f64 }
+        if triangles == 0 {
+            0.0
+        } else {
+            map.len() as f64 / triangles as f64
+        }
     );
-    println!("nodes           {} ({} inner, {} leaves)", nodes.len(), nodes.len() - leaves.len(), leaves.len());
+    println!(
+        "nodes           {} ({} inner, {} leaves)",
+        nodes.len(),
+        nodes.len() - leaves.len(),
+        leaves.len()
+    );
     println!("depth           {}", bvh.depth());
     println!("leaf sizes      (triangles: leaves)");
     for (size, count) in &leaf_sizes {

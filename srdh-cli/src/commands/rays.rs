@@ -28,6 +28,12 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let bvh = build_sah(&scene.triangles, &SahConfig::default()).context("SAH build failed")?;
     let rays = shadow_rays(&scene, &bvh.view(), args.res, args.seed);
     write_rays(&args.output, &rays)?;
-    println!("{} shadow rays ({}×{} render) written to {}", rays.len(), args.res, args.res, args.output.display());
+    println!(
+        "{} shadow rays ({}×{} render) written to {}",
+        rays.len(),
+        args.res,
+        args.res,
+        args.output.display()
+    );
     Ok(())
 }

@@ -32,9 +32,11 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let bvh = BvhView::from_bytes(&blob_map)
         .with_context(|| format!("{} is not a valid srdh blob", args.blob.display()))?;
     let rays_map = super::map_file(&args.rays)?;
-    let rays = parse_rays(&rays_map).with_context(|| format!("{} is not a valid ray file", args.rays.display()))?;
+    let rays =
+        parse_rays(&rays_map).with_context(|| format!("{} is not a valid ray file", args.rays.display()))?;
     let (counts, answers) = count(&bvh, rays);
-    let timing = time_passes(&bvh, rays, args.passes, args.threads).context("cannot start the trace threads")?;
+    let timing =
+        time_passes(&bvh, rays, args.passes, args.threads).context("cannot start the trace threads")?;
     if let Some(path) = &args.output {
         write_occ(path, &answers)?;
     }
@@ -51,7 +53,11 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         println!("{out}");
     } else {
         println!("rays            {}", counts.rays);
-        println!("occluded        {} ({:.2}%)", counts.occluded, 100.0 * counts.occluded_fraction());
+        println!(
+            "occluded        {} ({:.2}%)",
+            counts.occluded,
+            100.0 * counts.occluded_fraction()
+        );
         println!("nodes/ray       {:.2}", counts.nodes_per_ray());
         println!("triangles/ray   {:.2}", counts.triangles_per_ray());
         println!(
