@@ -10,6 +10,7 @@ use srdh_build::bake::{bake, BakeConfig, Method};
 use srdh_build::blob::encode_blob;
 use srdh_build::rayfile::{read_occ, read_rays};
 use srdh_build::scene::Scene;
+use srdh_build::srdh::KernelSet;
 use srdh_core::{occluded_batch, BvhView, Ray, Triangle};
 use std::path::Path;
 
@@ -115,15 +116,22 @@ fn check_scene(shared: &Path, name: &str) -> Vec<String> {
     assert_eq!(embree.len(), rays.len(), "{name}: Embree answers");
     let mut lines = Vec::new();
     let mut answers_by_method = Vec::new();
-    for method in [Method::Sah, Method::Ordered, Method::Srdh] {
-        let bvh = bake(
-            &scene,
-            &BakeConfig {
-                method,
-                ..BakeConfig::default()
-            },
-        )
-        .unwrap();
+    for (method, kernels) in [
+        (Method::Sah, KernelSet::All),
+        (Method::Ordered, KernelSet::All),
+        (Method::Srdh, KernelSet::Lr),
+        (Method::Srdh, KernelSet::All),
+    ] {
+        let config = BakeConfig {
+            method,
+            kernels,
+            ..BakeConfig::default()
+        };
+        let bvh = bake(&scene, &config).unwrap();
+        let method = match method {
+            Method::Srdh => format!("srdh-{kernels:?}").to_lowercase(),
+            other => format!("{other:?}").to_lowercase(),
+        };
         // Through the blob, exactly as a user loads it.
         let blob = encode_blob(bvh.view()).unwrap();
         let view = BvhView::from_bytes(&blob).unwrap();
@@ -133,7 +141,7 @@ fn check_scene(shared: &Path, name: &str) -> Vec<String> {
             let tally = compare(&scene.triangles, &rays, &ours, answers);
             assert!(
                 tally.unexplained.is_empty(),
-                "{name} {method:?} vs {reference}: unexplained mismatches at rays {:?}",
+                "{name} {method} vs {reference}: unexplained mismatches at rays {:?}",
                 &tally.unexplained[..tally.unexplained.len().min(10)]
             );
             // Embree accepts `tmin < t`, we (and the brute force) `tmin <= t`:
@@ -145,12 +153,12 @@ fn check_scene(shared: &Path, name: &str) -> Vec<String> {
             };
             assert!(
                 (tally.mismatches - exempt) * 10_000 <= rays.len(),
-                "{name} {method:?} vs {reference}: {} mismatches in {} rays",
+                "{name} {method} vs {reference}: {} mismatches in {} rays",
                 tally.mismatches,
                 rays.len()
             );
             lines.push(format!(
-                "{name:<14} {method:<8?} vs {reference:<6}: {:>3} of {:>6} rays differ (edge graze {}, t = tmin {}, t = tmax {})",
+                "{name:<14} {method:<12} vs {reference:<6}: {:>3} of {:>6} rays differ (edge graze {}, t = tmin {}, t = tmax {})",
                 tally.mismatches,
                 rays.len(),
                 tally.reasons[0],
