@@ -18,8 +18,19 @@ fn trace(c: &mut Criterion) {
     let mut group = c.benchmark_group("occluded/demo-128");
     group.throughput(Throughput::Elements(rays.len() as u64));
     group.sample_size(20);
-    for (name, method) in [("sah", Method::Sah), ("ordered", Method::Ordered), ("srdh", Method::Srdh)] {
-        let bvh = bake(&scene, &BakeConfig { method, ..BakeConfig::default() }).expect("bakes");
+    for (name, method) in [
+        ("sah", Method::Sah),
+        ("ordered", Method::Ordered),
+        ("srdh", Method::Srdh),
+    ] {
+        let bvh = bake(
+            &scene,
+            &BakeConfig {
+                method,
+                ..BakeConfig::default()
+            },
+        )
+        .expect("bakes");
         // Traced from the blob bytes, as an engine would.
         let blob = encode_blob(bvh.view()).expect("encodes");
         let view = BvhView::from_bytes(&blob).expect("validates");

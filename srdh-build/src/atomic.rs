@@ -3,14 +3,21 @@
 //! the complete new one, never a prefix left by a killed process.
 
 use std::io::{self, BufWriter, Write};
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, SystemTime};
+
+/// Random characters in a temporary file's name.
+const RANDOM_LEN: usize = 6;
 
 /// Write `path` atomically: `write` fills a temporary file in the same
 /// directory, which is flushed, synced and then renamed over `path`.
 ///
 /// The temporary file lives beside the target because a rename is only atomic
 /// within one file system; it is hidden and named after the target
-/// (`.NAME.XXXXXX.tmp`), and removed again if `write` or any later step fails.
+/// (`.NAME.XXXXXX.tmp`, six random letters and digits), and removed again if
+/// `write` or any later step fails. A process killed outright (`SIGKILL`, a
+/// power cut) while writing cannot remove it: see
+/// [`remove_stale_temporaries`].
 /// The contents are synced before the rename so that a crash right after it
 /// cannot leave an empty file under the new name.
 ///
@@ -22,16 +29,9 @@ pub fn write_atomic<F>(path: &Path, write: F) -> io::Result<()>
 where
     F: FnOnce(&mut dyn Write) -> io::Result<()>,
 {
-    let dir = match path.parent() {
-        Some(dir) if !dir.as_os_str().is_empty() => dir,
-        _ => Path::new("."),
-    };
-    let prefix = match path.file_name() {
-        Some(name) => format!(".{}.", name.to_string_lossy()),
-        None => ".srdh.".to_owned(),
-    };
+    let (dir, prefix) = temporary_prefix(path);
     let mut builder = tempfile::Builder::new();
-    builder.prefix(&prefix).suffix(".tmp");
+    builder.prefix(&prefix).suffix(".tmp").rand_bytes(RANDOM_LEN);
     // `tempfile` creates files readable by the owner only, which suits secrets,
     // not data files; ask for the usual mode (the umask still applies).
     #[cfg(unix)]
@@ -48,6 +48,59 @@ where
     temp.as_file().sync_all()?;
     temp.persist(path).map_err(|e| e.error)?;
     Ok(())
+}
+
+/// The directory of `path`'s temporaries and their name prefix, `.NAME.`.
+fn temporary_prefix(path: &Path) -> (&Path, String) {
+    let dir = match path.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() => dir,
+        _ => Path::new("."),
+    };
+    let prefix = match path.file_name() {
+        Some(name) => format!(".{}.", name.to_string_lossy()),
+        None => ".srdh.".to_owned(),
+    };
+    (dir, prefix)
+}
+
+/// Remove the temporary files of `path` that [`write_atomic`] calls killed
+/// while writing left behind: regular files beside `path` named exactly
+/// `.NAME.XXXXXX.tmp` (six letters and digits) whose last change is at
+/// least `older_than` ago. Returns the files removed.
+///
+/// A live write keeps changing its temporary until it renames it, so with a
+/// generous `older_than` (minutes) this never removes the file of a write
+/// that is still running, say a second bake to the same output.
+///
+/// # Errors
+/// When the directory cannot be listed; files that cannot be removed are
+/// skipped.
+pub fn remove_stale_temporaries(path: &Path, older_than: Duration) -> io::Result<Vec<PathBuf>> {
+    let (dir, prefix) = temporary_prefix(path);
+    let now = SystemTime::now();
+    let mut removed = Vec::new();
+    for entry in std::fs::read_dir(dir)? {
+        let Ok(entry) = entry else { continue };
+        let name = entry.file_name();
+        let Some(name) = name.to_str() else { continue };
+        let random = name
+            .strip_prefix(prefix.as_str())
+            .and_then(|rest| rest.strip_suffix(".tmp"));
+        if !random.is_some_and(|r| r.len() == RANDOM_LEN && r.bytes().all(|b| b.is_ascii_alphanumeric())) {
+            continue;
+        }
+        // `DirEntry::metadata` does not follow symbolic links.
+        let Ok(meta) = entry.metadata() else { continue };
+        let age = meta.modified().ok().and_then(|m| now.duration_since(m).ok());
+        if meta.is_file()
+            && age.is_some_and(|age| age >= older_than)
+            && std::fs::remove_file(entry.path()).is_ok()
+        {
+            removed.push(entry.path());
+        }
+    }
+    removed.sort();
+    Ok(removed)
 }
 
 #[cfg(test)]
@@ -92,5 +145,54 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("no/such/dir/out.bin");
         assert!(write_atomic(&path, |w| w.write_all(b"x")).is_err());
+    }
+
+    #[test]
+    fn only_old_temporaries_of_the_same_target_are_removed() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("out.srdh");
+        let old = SystemTime::now() - Duration::from_secs(3600);
+        let make = |name: &str, stale: bool| {
+            let file = std::fs::File::create(dir.path().join(name)).unwrap();
+            if stale {
+                file.set_modified(old).unwrap();
+            }
+        };
+        make(".out.srdh.aB3xY9.tmp", true); // removed
+        make(".out.srdh.Zz0000.tmp", false); // too recent: a write may be running
+        make(".out.srdh.backup1.tmp", true); // not six random characters
+        make(".out.srdh.ab-cd_.tmp", true); // not letters and digits
+        make(".other.srdh.aB3xY9.tmp", true); // another target's
+        make("out.srdh", true);
+        std::fs::create_dir(dir.path().join(".out.srdh.dir000.tmp")).unwrap();
+        let removed = remove_stale_temporaries(&path, Duration::from_secs(600)).unwrap();
+        assert_eq!(removed, [dir.path().join(".out.srdh.aB3xY9.tmp")]);
+        let mut left = leftovers(dir.path());
+        left.sort();
+        assert_eq!(
+            left,
+            [
+                ".other.srdh.aB3xY9.tmp",
+                ".out.srdh.Zz0000.tmp",
+                ".out.srdh.ab-cd_.tmp",
+                ".out.srdh.backup1.tmp",
+                ".out.srdh.dir000.tmp",
+                "out.srdh"
+            ]
+        );
+        // What write_atomic makes is what this removes.
+        let killed = tempfile::Builder::new()
+            .prefix(".out.srdh.")
+            .suffix(".tmp")
+            .rand_bytes(RANDOM_LEN)
+            .tempfile_in(dir.path())
+            .unwrap();
+        let (file, temp_path) = killed.keep().unwrap();
+        file.set_modified(old).unwrap();
+        assert_eq!(
+            remove_stale_temporaries(&path, Duration::from_secs(600)).unwrap(),
+            [temp_path]
+        );
+        assert!(remove_stale_temporaries(&dir.path().join("no/such/out.srdh"), Duration::ZERO).is_err());
     }
 }

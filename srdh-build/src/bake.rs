@@ -9,6 +9,7 @@ use crate::scene::Scene;
 use crate::srdh::{build_srdh, KernelSet, SrdhConfig};
 use crate::tree::Bvh;
 use srdh_core::Ray;
+use std::time::Instant;
 
 /// How a blob's tree and kernels are made.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -109,22 +110,61 @@ pub fn srdh_stage(
     Ok(bvh)
 }
 
+/// Wall-clock seconds of each stage of a bake; zero for stages the method
+/// skips.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BakeTimes {
+    /// Stage 1, the SAH build.
+    pub sah_s: f64,
+    /// The training pre-render (primary rays through the SAH tree).
+    pub train_rays_s: f64,
+    /// All hits of the training rays in the SAH tree.
+    pub all_hits_s: f64,
+    /// The kernel choice (`ordered`) or the SRDH build with its kernel
+    /// re-choice (`srdh`).
+    pub final_s: f64,
+    /// Training rays made.
+    pub train_rays: usize,
+}
+
 /// Bake `scene` with `config`: the SAH tree, and for the ray-driven methods
 /// the training render and its all-hits trace.
 ///
 /// # Errors
 /// A failed build.
 pub fn bake(scene: &Scene, config: &BakeConfig) -> Result<Bvh, BuildError> {
+    bake_timed(scene, config).map(|(bvh, _)| bvh)
+}
+
+/// [`bake`], also timing each stage.
+///
+/// # Errors
+/// A failed build.
+pub fn bake_timed(scene: &Scene, config: &BakeConfig) -> Result<(Bvh, BakeTimes), BuildError> {
+    let mut times = BakeTimes::default();
+    let start = Instant::now();
     let sah = build_sah(&scene.triangles, &config.srdh.sah)?;
+    times.sah_s = start.elapsed().as_secs_f64();
     if config.method == Method::Sah {
-        return Ok(sah);
+        return Ok((sah, times));
     }
+    let start = Instant::now();
     let rays = shadow_rays(scene, &sah.view(), config.train_res, config.train_seed);
+    times.train_rays_s = start.elapsed().as_secs_f64();
+    times.train_rays = rays.len();
+    let start = Instant::now();
     let hits = AllHits::trace(&sah, &rays);
-    match config.method {
-        Method::Ordered => Ok(ordered(&sah, &rays, &hits, config)),
-        _ => srdh_stage(scene, &rays, &hits, config),
-    }
+    times.all_hits_s = start.elapsed().as_secs_f64();
+    let start = Instant::now();
+    let bvh = match config.method {
+        Method::Ordered => ordered(&sah, &rays, &hits, config),
+        _ => {
+            drop(sah);
+            srdh_stage(scene, &rays, &hits, config)?
+        }
+    };
+    times.final_s = start.elapsed().as_secs_f64();
+    Ok((bvh, times))
 }
 
 #[cfg(test)]
@@ -141,7 +181,9 @@ mod tests {
             up: [0.0, 1.0, 0.0],
             fov_y_deg: 60.0,
         };
-        let lights = vec![Light::Point { position: [0.0, 3.0, 0.0] }];
+        let lights = vec![Light::Point {
+            position: [0.0, 3.0, 0.0],
+        }];
         let sliver = Triangle::new([0.0; 3], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]);
         for triangles in [vec![], vec![sliver; 3]] {
             let scene = Scene {
@@ -150,7 +192,14 @@ mod tests {
                 lights: lights.clone(),
             };
             for method in [Method::Sah, Method::Ordered, Method::Srdh] {
-                let bvh = bake(&scene, &BakeConfig { method, ..BakeConfig::default() }).unwrap();
+                let bvh = bake(
+                    &scene,
+                    &BakeConfig {
+                        method,
+                        ..BakeConfig::default()
+                    },
+                )
+                .unwrap();
                 assert_eq!(bvh.triangles().len(), scene.triangles.len(), "{method:?}");
             }
         }

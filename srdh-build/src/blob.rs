@@ -3,7 +3,7 @@
 
 use crate::tree::Bvh;
 use rkyv::util::AlignedVec;
-use srdh_core::blob::{header, HEADER_LEN};
+use srdh_core::blob::{header, payload_len, HEADER_LEN, MAX_PAYLOAD_LEN};
 use srdh_core::{BlobError, BvhSource, BvhView};
 use std::path::{Path, PathBuf};
 
@@ -15,15 +15,15 @@ pub type BlobBytes = AlignedVec<{ srdh_core::blob::BLOB_ALIGN }>;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum BlobWriteError {
-    /// rkyv could not archive the tree (its 32-bit relative pointers limit a
-    /// payload to 2 GiB).
-    #[error("the tree does not fit the blob format ({nodes} nodes, {triangles} triangles; a payload is limited to 2 GiB): {message}")]
+    /// The tree does not fit the blob format: rkyv's 32-bit relative
+    /// pointers limit a payload to [`MAX_PAYLOAD_LEN`] bytes (2 GiB).
+    #[error("the tree does not fit the blob format ({nodes} nodes, {triangles} triangles): {message}")]
     TooLarge {
         /// Nodes in the tree.
         nodes: usize,
         /// Triangles in the tree.
         triangles: usize,
-        /// rkyv's message.
+        /// What is too large (or rkyv's message).
         message: String,
     },
     /// Writing the file failed.
@@ -58,20 +58,50 @@ pub enum BlobReadError {
     },
 }
 
-/// Encode `view` as a blob. The same tree always gives the same bytes.
+/// Check that a tree of `nodes` nodes and `triangles` triangles fits the
+/// format (its payload at most [`MAX_PAYLOAD_LEN`] bytes).
 ///
 /// # Errors
-/// [`BlobWriteError::TooLarge`] when the archive exceeds the format's limits.
+/// [`BlobWriteError::TooLarge`], naming the limit.
+pub fn check_fits(nodes: usize, triangles: usize) -> Result<(), BlobWriteError> {
+    let len = payload_len(nodes, triangles);
+    if len > MAX_PAYLOAD_LEN {
+        return Err(BlobWriteError::TooLarge {
+            nodes,
+            triangles,
+            message: format!(
+                "the payload would be {len} bytes, more than the format's limit of {MAX_PAYLOAD_LEN} bytes (2 GiB, rkyv's 32-bit relative pointers)"
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// Encode `view` as a blob. The same tree always gives the same bytes.
+///
+/// The archive is written straight after the header in one buffer of the
+/// exact size: the header is 32 bytes, a multiple of every alignment in the
+/// archive, so the archive's bytes are the same as if it started at 0.
+///
+/// # Errors
+/// [`BlobWriteError::TooLarge`] when the archive exceeds the format's limits
+/// (checked before anything is allocated).
 pub fn encode_blob(view: BvhView<'_>) -> Result<BlobBytes, BlobWriteError> {
+    let (nodes, triangles) = (view.nodes().len(), view.triangles().len());
+    check_fits(nodes, triangles)?;
     let too_large = |e: rkyv::rancor::Error| BlobWriteError::TooLarge {
-        nodes: view.nodes().len(),
-        triangles: view.triangles().len(),
+        nodes,
+        triangles,
         message: e.to_string(),
     };
-    let payload = rkyv::to_bytes::<rkyv::rancor::Error>(&BvhSource::from(view)).map_err(too_large)?;
-    let mut blob = BlobBytes::with_capacity(HEADER_LEN + payload.len());
-    blob.extend_from_slice(&header(&payload));
-    blob.extend_from_slice(&payload);
+    let len = payload_len(nodes, triangles) as usize;
+    let mut blob = BlobBytes::with_capacity(HEADER_LEN + len);
+    blob.extend_from_slice(&[0; HEADER_LEN]);
+    let mut blob = rkyv::api::high::to_bytes_in::<_, rkyv::rancor::Error>(&BvhSource::from(view), blob)
+        .map_err(too_large)?;
+    debug_assert_eq!(blob.len(), HEADER_LEN + len, "payload_len disagrees with rkyv");
+    let head = header(&blob[HEADER_LEN..]);
+    blob[..HEADER_LEN].copy_from_slice(&head);
     Ok(blob)
 }
 
@@ -107,4 +137,78 @@ pub fn read_blob(path: &Path) -> Result<BlobBytes, BlobReadError> {
         source,
     })?;
     Ok(blob)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sah::{build_sah, SahConfig};
+    use srdh_core::Triangle;
+
+    #[test]
+    fn payload_len_is_exact() {
+        let tri = |i: usize| {
+            let x = i as f32;
+            Triangle::new([x, 0.0, 0.0], [x + 1.0, 0.0, 0.0], [x, 1.0, (i % 3) as f32])
+        };
+        for n in [0, 1, 2, 9, 100, 1000] {
+            let triangles: Vec<Triangle> = (0..n).map(tri).collect();
+            let bvh = build_sah(&triangles, &SahConfig::default()).unwrap();
+            let blob = encode_blob(bvh.view()).unwrap();
+            assert_eq!(
+                (blob.len() - HEADER_LEN) as u64,
+                payload_len(bvh.nodes().len(), n),
+                "{n} triangles"
+            );
+            assert!(BvhView::from_bytes(&blob).is_ok());
+        }
+    }
+
+    #[test]
+    fn too_large_trees_are_rejected_naming_the_limit() {
+        // The largest single-leaf tree: 32 + 36·t + 20 <= i32::MAX.
+        let t = ((MAX_PAYLOAD_LEN - 52) / 36) as usize;
+        assert_eq!(t, 59_652_322);
+        assert!(check_fits(1, t).is_ok());
+        let err = check_fits(1, t + 1).unwrap_err();
+        assert!(matches!(err, BlobWriteError::TooLarge { nodes: 1, .. }), "{err}");
+        let text = err.to_string();
+        assert!(
+            text.contains("2147483647 bytes") && text.contains("2 GiB"),
+            "{text}"
+        );
+        // Leaves of one triangle (2t - 1 nodes, 100 bytes per triangle):
+        // 21 474 836 triangles fit, one more does not.
+        let t = 21_474_836;
+        assert!(check_fits(2 * t - 1, t).is_ok());
+        assert!(check_fits(2 * t + 1, t + 1).is_err());
+        // The core's index limit is far beyond the payload limit, and the
+        // size arithmetic saturates instead of wrapping.
+        assert!(check_fits(
+            2 * srdh_core::MAX_TRIANGLES as usize,
+            srdh_core::MAX_TRIANGLES as usize
+        )
+        .is_err());
+        assert_eq!(payload_len(usize::MAX, usize::MAX), u64::MAX);
+    }
+
+    /// A real blob at the limit: about 5 GB of memory and a minute, so only on
+    /// request (`cargo test --release -p srdh-build -- --ignored largest`).
+    #[test]
+    #[ignore = "allocates about 5 GB"]
+    fn the_largest_blob_encodes_and_one_more_triangle_is_refused() {
+        let leaf = |count: usize| {
+            let t = Triangle::new([0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]);
+            let node = srdh_core::Node::leaf([0.0; 3], [1.0, 1.0, 0.0], 0, count as u32);
+            Bvh::new(vec![node], vec![t; count], (0..count as u32).collect()).unwrap()
+        };
+        let most = ((MAX_PAYLOAD_LEN - 52) / 36) as usize;
+        let bvh = leaf(most);
+        let blob = encode_blob(bvh.view()).unwrap();
+        assert_eq!(blob.len() as u64, HEADER_LEN as u64 + payload_len(1, most));
+        assert_eq!(BvhView::from_bytes(&blob).unwrap().triangles().len(), most);
+        drop((blob, bvh));
+        let err = encode_blob(leaf(most + 1).view()).unwrap_err();
+        assert!(matches!(err, BlobWriteError::TooLarge { .. }), "{err}");
+    }
 }

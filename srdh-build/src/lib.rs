@@ -14,6 +14,7 @@ pub mod closest;
 pub mod demo;
 pub mod eval;
 pub mod kernels;
+pub mod procedural;
 pub mod rayfile;
 pub mod raygen;
 pub mod sah;

@@ -165,7 +165,10 @@ fn light_point(light: &Light, px: u32, py: u32, pixel: u64, index: u64, seed: u6
 /// degenerate camera gives no rays.
 #[must_use]
 pub fn shadow_rays(scene: &Scene, bvh: &BvhView<'_>, resolution: u32, seed: u64) -> Vec<Ray> {
-    let mut rays = Vec::with_capacity(scene.lights.len() * (resolution as usize).pow(2) / 2);
+    // Room for half the pixels hitting: only a hint, so a huge resolution's
+    // guess that memory cannot hold is not an (aborting) allocation failure.
+    let mut rays = Vec::new();
+    let _ = rays.try_reserve(scene.lights.len().saturating_mul((resolution as usize).pow(2)) / 2);
     for (pixel, origin) in shadow_origins(scene, bvh, resolution) {
         let (px, py) = (pixel % resolution, pixel / resolution);
         for (index, light) in scene.lights.iter().enumerate() {

@@ -293,7 +293,12 @@ pub(crate) struct Split {
     pub(crate) cost: f32,
 }
 
-pub(crate) fn best_split(prims: &[Prim], bounds: &Aabb, centroids: &Aabb, config: &SahConfig) -> Option<Split> {
+pub(crate) fn best_split(
+    prims: &[Prim],
+    bounds: &Aabb,
+    centroids: &Aabb,
+    config: &SahConfig,
+) -> Option<Split> {
     let binnings = [0, 1, 2].map(|axis| Binning::new(centroids, axis, config.bins));
     if binnings.iter().all(Option::is_none) {
         return None;

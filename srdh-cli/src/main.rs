@@ -18,6 +18,26 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Bake a scene into a blob.
+    ///
+    /// The scene is a `scene.toml` or, with `--procedural`, generated in
+    /// memory: `srdh bake --procedural city:10M -o city.srdh` bakes ten
+    /// million triangles without writing an OBJ. Prints the time of each
+    /// stage (SAH build, training render, all-hits, SRDH build, write).
+    ///
+    /// The blob is written to a hidden temporary file beside the output,
+    /// `.NAME.XXXXXX.tmp`, and renamed over the output once complete and
+    /// synced, so the output is always the previous blob (or absent) or the
+    /// whole new one, even if the bake is killed. A process killed while
+    /// writing that temporary cannot remove it; a later bake to the same
+    /// output removes such leftovers once they are ten minutes old (a
+    /// younger one may belong to a bake still running).
+    ///
+    /// Limits: a blob's payload is at most 2 GiB (i32::MAX bytes), 32 bytes
+    /// per node and 36 per triangle. Trees of typical scenes have about one
+    /// node per triangle (leaves of about two), 68 bytes per triangle, so
+    /// about 31 million triangles fit; 21 474 836 fit whatever the tree. A
+    /// bake whose smallest possible tree cannot fit is refused before it
+    /// starts, and one whose tree turns out too large before writing.
     Bake(commands::bake::Args),
     /// Generate the shadow rays of an N×N render of a scene (a `*.rays` file).
     Rays(commands::rays::Args),
@@ -32,7 +52,10 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => return usage_error(&e),
+    };
     let result = match cli.command {
         Command::Bake(args) => commands::bake::run(&args),
         Command::Rays(args) => commands::rays::run(&args),
@@ -44,9 +67,54 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            // One line: the error and its causes, no backtrace.
-            eprintln!("srdh: error: {e:#}");
+            eprintln!("srdh: error: {}", one_line(&e));
             ExitCode::FAILURE
         }
     }
+}
+
+/// The error and its causes on one line, without backtrace, and without the
+/// causes that an outer message already quotes (most of this crate's errors
+/// include their source's text).
+fn one_line(e: &anyhow::Error) -> String {
+    let mut line = String::new();
+    for cause in e.chain() {
+        let text = cause.to_string();
+        if line.contains(text.trim()) {
+            continue;
+        }
+        if !line.is_empty() {
+            line.push_str(": ");
+        }
+        line.push_str(text.trim());
+    }
+    line.replace(['\n', '\r'], " ")
+}
+
+/// Help and version as clap prints them; a usage error as one line on
+/// stderr (clap's message, its details and the usage), exit status 2.
+fn usage_error(e: &clap::Error) -> ExitCode {
+    use clap::error::ErrorKind;
+    if !e.use_stderr() || e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand {
+        e.exit();
+    }
+    let mut parts = Vec::new();
+    let mut usage = None;
+    for line in e.render().to_string().lines().map(str::trim) {
+        if line.is_empty() || line.starts_with("For more information") {
+            continue;
+        }
+        if let Some(u) = line.strip_prefix("Usage: ") {
+            usage = Some(u.to_owned());
+        } else if let Some(tip) = line.strip_prefix("tip: ") {
+            parts.push(format!("({tip})"));
+        } else {
+            parts.push(line.strip_prefix("error: ").unwrap_or(line).to_owned());
+        }
+    }
+    if let Some(usage) = usage {
+        parts.push(format!("(usage: {usage})"));
+    }
+    eprintln!("srdh: error: {}", parts.join(" "));
+    ExitCode::from(2)
 }

@@ -22,7 +22,7 @@ use crate::view::{BvhView, TreeError};
 use crate::{Node, Triangle};
 use core::fmt;
 use rkyv::bytecheck::CheckBytes;
-use rkyv::rancor::{Failure, Fallible};
+use rkyv::rancor::{Failure, Fallible, Source};
 use rkyv::ser::{Allocator, Writer};
 use rkyv::traits::{CopyOptimization, NoUndef};
 use rkyv::vec::{ArchivedVec, VecResolver};
@@ -211,6 +211,45 @@ impl<'a> From<BvhView<'a>> for BvhSource<'a> {
     }
 }
 
+/// Largest payload the format can hold: rkyv's 32-bit relative pointers
+/// reach 2 GiB.
+pub const MAX_PAYLOAD_LEN: u64 = i32::MAX as u64;
+
+/// Bytes of the archive root: two `ArchivedVec`s (offset and length each) and
+/// the depth.
+const ROOT_LEN: u64 = 20;
+
+/// Payload bytes of a tree of `nodes` nodes and `triangles` triangles: the
+/// node array (32 bytes each), the triangle array (36 bytes each) and the
+/// 20-byte root. Everything is 4-byte aligned, so there is no padding.
+#[must_use]
+pub const fn payload_len(nodes: usize, triangles: usize) -> u64 {
+    (nodes as u64)
+        .saturating_mul(core::mem::size_of::<Node>() as u64)
+        .saturating_add((triangles as u64).saturating_mul(core::mem::size_of::<Triangle>() as u64))
+        .saturating_add(ROOT_LEN)
+}
+
+/// [`BvhSource`] was asked to serialise a tree whose payload exceeds
+/// [`MAX_PAYLOAD_LEN`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PayloadTooLarge {
+    /// The payload's length in bytes.
+    pub len: u64,
+}
+
+impl fmt::Display for PayloadTooLarge {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "the payload would be {} bytes, more than the format's limit of {MAX_PAYLOAD_LEN} bytes",
+            self.len
+        )
+    }
+}
+
+impl core::error::Error for PayloadTooLarge {}
+
 /// Resolver of [`BvhSource`].
 pub struct BvhResolver {
     nodes: VecResolver,
@@ -235,8 +274,18 @@ impl Archive for BvhSource<'_> {
     }
 }
 
-impl<S: Fallible + Allocator + Writer + ?Sized> Serialize<S> for BvhSource<'_> {
+impl<S: Fallible + Allocator + Writer + ?Sized> Serialize<S> for BvhSource<'_>
+where
+    S::Error: Source,
+{
+    /// # Errors
+    /// [`PayloadTooLarge`] (before writing anything) for a tree past the
+    /// format's size, and the serializer's own errors.
     fn serialize(&self, serializer: &mut S) -> Result<BvhResolver, S::Error> {
+        let len = payload_len(self.view.nodes().len(), self.view.triangles().len());
+        if len > MAX_PAYLOAD_LEN {
+            return Err(S::Error::new(PayloadTooLarge { len }));
+        }
         Ok(BvhResolver {
             nodes: ArchivedVec::serialize_from_slice(self.view.nodes(), serializer)?,
             triangles: ArchivedVec::serialize_from_slice(self.view.triangles(), serializer)?,

@@ -1,7 +1,7 @@
 //! Rays, triangles, and the two intersection tests traversal is made of.
 
-use bytemuck::{Pod, Zeroable};
 use crate::Node;
+use bytemuck::{Pod, Zeroable};
 use glam::{BVec3A, Vec3A, Vec4};
 
 /// A ray segment: points `origin + t·dir` with `tmin <= t <= tmax`.

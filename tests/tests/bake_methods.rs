@@ -22,7 +22,10 @@ fn every_method_bakes_byte_identical_blobs_on_any_thread_count() {
             let again = encode_blob(bake(&scene, &config).unwrap().view()).unwrap();
             let serial = one_thread.install(|| encode_blob(bake(&scene, &config).unwrap().view()).unwrap());
             assert!(first[..] == again[..], "{method:?} {kernels:?}: two bakes differ");
-            assert!(first[..] == serial[..], "{method:?} {kernels:?}: thread count changes the blob");
+            assert!(
+                first[..] == serial[..],
+                "{method:?} {kernels:?}: thread count changes the blob"
+            );
         }
     }
 }

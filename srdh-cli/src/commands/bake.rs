@@ -1,13 +1,18 @@
 //! `srdh bake`
 
+use super::SceneArg;
 use anyhow::Context;
-use srdh_build::bake::{bake, BakeConfig, Method};
-use srdh_build::blob::{encode_blob, write_blob};
+use srdh_build::atomic::remove_stale_temporaries;
+use srdh_build::bake::{bake_timed, BakeConfig, Method};
+use srdh_build::blob::{check_fits, write_blob};
 use srdh_build::sah::SahConfig;
-use srdh_build::scene::Scene;
 use srdh_build::srdh::{CostModel, KernelSet, LeafRule, SrdhConfig};
 use std::path::PathBuf;
-use std::time::Instant;
+use std::time::{Duration, Instant};
+
+/// Temporaries of the output unchanged for this long are left by killed
+/// bakes (a live write keeps changing its own), and removed.
+const STALE_TEMPORARY_AGE: Duration = Duration::from_secs(600);
 
 /// Which tree and kernels to bake.
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
@@ -48,7 +53,7 @@ pub struct BuildArgs {
     #[arg(long, default_value_t = SahConfig::default().max_leaf_size)]
     pub max_leaf: u32,
     /// Pseudo-rays of SAH prior per node in the SRDH build.
-    #[arg(long, default_value_t = SrdhConfig::default().sah_weight)]
+    #[arg(long, default_value_t = SrdhConfig::default().sah_weight, allow_negative_numbers = true)]
     pub sah_weight: f64,
     /// How the SRDH build prices a candidate child.
     #[arg(long, value_enum, default_value_t = CostModelArg::Gated)]
@@ -93,17 +98,16 @@ impl BuildArgs {
             leaf_rule: match self.leaf_rule {
                 LeafRuleArg::Rays => LeafRule::Rays,
                 LeafRuleArg::Sah => LeafRule::Sah,
-
             },
         }
     }
 }
 
-/// Bake a scene into a blob.
+/// Bake a scene into a blob (the long help is on `Command::Bake`).
 #[derive(clap::Args)]
 pub struct Args {
-    /// The scene description (`scene.toml`).
-    scene: PathBuf,
+    #[command(flatten)]
+    scene: SceneArg,
     /// Where to write the blob (replaced atomically).
     #[arg(short, long)]
     output: PathBuf,
@@ -111,7 +115,7 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t = MethodArg::Srdh)]
     method: MethodArg,
     /// Resolution N of the N×N training pre-render (ordered, srdh).
-    #[arg(long, default_value_t = BakeConfig::default().train_res)]
+    #[arg(long, default_value_t = BakeConfig::default().train_res, value_parser = super::resolution())]
     train_res: u32,
     /// Kernels to choose from (ordered, srdh).
     #[arg(long, value_enum, default_value_t = KernelsArg::All)]
@@ -121,9 +125,13 @@ pub struct Args {
 }
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
+    super::check_output(&args.output)?;
     let start = Instant::now();
-    let scene = Scene::load(&args.scene)?;
+    let scene = args.scene.load()?;
     let load_s = start.elapsed().as_secs_f64();
+    if !matches!(args.method, MethodArg::Sah) {
+        super::check_render("--train-res", args.train_res, scene.lights.len())?;
+    }
     let config = BakeConfig {
         method: match args.method {
             MethodArg::Sah => Method::Sah,
@@ -135,20 +143,55 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         srdh: args.build.srdh_config(args.kernels.into()),
         ..BakeConfig::default()
     };
+    // Fail now rather than after the build if even the smallest tree with
+    // such leaves (⌈n / max_leaf⌉ of them) cannot fit the format.
+    let triangles = scene.triangles.len();
+    let leaves = triangles.div_ceil(args.build.max_leaf.max(1) as usize);
+    check_fits((2 * leaves).saturating_sub(1), triangles).with_context(|| {
+        format!(
+            "{}: {triangles} triangles are too many for one blob with leaves of at most {} triangles",
+            args.scene.describe(),
+            args.build.max_leaf
+        )
+    })?;
+    for stale in remove_stale_temporaries(&args.output, STALE_TEMPORARY_AGE).unwrap_or_default() {
+        println!("removed {}, left by an interrupted write", stale.display());
+    }
     let start = Instant::now();
-    let bvh = bake(&scene, &config).context("bake failed")?;
+    let (bvh, times) = bake_timed(&scene, &config).context("bake failed")?;
     let bake_s = start.elapsed().as_secs_f64();
+    drop(scene);
+    let start = Instant::now();
     write_blob(&args.output, &bvh)?;
-    let bytes = encode_blob(bvh.view())?.len();
+    let write_s = start.elapsed().as_secs_f64();
+    let bytes = std::fs::metadata(&args.output)
+        .with_context(|| format!("cannot read {} back", args.output.display()))?
+        .len();
     println!(
         "baked {} triangles into {} nodes (depth {}, {:?}): {} in {}",
         bvh.triangles().len(),
         bvh.nodes().len(),
         bvh.depth(),
         args.method,
-        super::human_bytes(bytes as u64),
+        super::human_bytes(bytes),
         args.output.display()
     );
-    println!("load {load_s:.3} s, bake {bake_s:.3} s");
+    println!("load {load_s:.3} s, bake {bake_s:.3} s, write {write_s:.3} s");
+    let mut stages = format!("stages: SAH {:.3} s", times.sah_s);
+    if config.method != Method::Sah {
+        stages.push_str(&format!(
+            ", training render {:.3} s ({} rays), all-hits {:.3} s, {} {:.3} s",
+            times.train_rays_s,
+            times.train_rays,
+            times.all_hits_s,
+            if config.method == Method::Ordered {
+                "kernel choice"
+            } else {
+                "SRDH build"
+            },
+            times.final_s
+        ));
+    }
+    println!("{stages}");
     Ok(())
 }

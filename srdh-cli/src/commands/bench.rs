@@ -5,7 +5,6 @@ use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 use srdh_build::bench::{run_bench, BenchConfig, BenchReport, Progress};
 use srdh_build::rayfile::read_rays;
-use srdh_build::scene::Scene;
 use srdh_build::srdh::KernelSet;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -14,13 +13,13 @@ use std::time::Duration;
 /// larger one.
 #[derive(clap::Args)]
 pub struct Args {
-    /// The scene description (`scene.toml`).
-    scene: PathBuf,
+    #[command(flatten)]
+    scene: super::SceneArg,
     /// Resolution N of the N×N training pre-render.
-    #[arg(long, default_value_t = 16)]
+    #[arg(long, default_value_t = 16, value_parser = super::resolution())]
     train_res: u32,
     /// Resolution N of the N×N test render.
-    #[arg(long, default_value_t = 256)]
+    #[arg(long, default_value_t = 256, value_parser = super::resolution())]
     test_res: u32,
     /// Test on this ray file instead of rendering the test rays.
     #[arg(long)]
@@ -31,6 +30,9 @@ pub struct Args {
     /// Skip `srdh-perfect` and `oracle-sah` (the slow bounds).
     #[arg(long)]
     no_perfect: bool,
+    /// Rounds of bottom-up kernel re-choice after each build.
+    #[arg(long, default_value_t = BenchConfig::default().kernel_passes)]
+    kernel_passes: usize,
     /// Also write the report as JSON here.
     #[arg(long)]
     json: Option<PathBuf>,
@@ -67,14 +69,22 @@ impl Drop for Spinner {
 }
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
-    let scene = Scene::load(&args.scene)?;
-    let name = scene_name(&args.scene);
+    if let Some(path) = &args.json {
+        super::check_output(path)?;
+    }
+    let scene = args.scene.load()?;
+    let name = args.scene.name();
+    super::check_render("--train-res", args.train_res, scene.lights.len())?;
+    if args.test_rays.is_none() {
+        super::check_render("--test-res", args.test_res, scene.lights.len())?;
+    }
     let config = BenchConfig {
         train_res: args.train_res,
         test_res: args.test_res,
         test_rays: args.test_rays.as_deref().map(read_rays).transpose()?,
         srdh: args.build.srdh_config(KernelSet::All),
         timed_passes: args.passes,
+        kernel_passes: args.kernel_passes,
         perfect: !args.no_perfect,
         ..BenchConfig::default()
     };

@@ -13,10 +13,10 @@ use std::path::PathBuf;
 #[derive(clap::Args)]
 pub struct Args {
     /// Resolution N of the N×N training pre-render.
-    #[arg(long, default_value_t = 16)]
+    #[arg(long, default_value_t = 16, value_parser = super::resolution())]
     train_res: u32,
     /// Resolution N of the N×N test render.
-    #[arg(long, default_value_t = 256)]
+    #[arg(long, default_value_t = 256, value_parser = super::resolution())]
     test_res: u32,
     /// Timed passes per method (median reported).
     #[arg(long, default_value_t = 5)]
@@ -39,6 +39,8 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         println!("wrote {} and {}", obj.display(), toml.display());
         return Ok(());
     }
+    super::check_render("--train-res", args.train_res, scene.lights.len())?;
+    super::check_render("--test-res", args.test_res, scene.lights.len())?;
     let config = BenchConfig {
         train_res: args.train_res,
         test_res: args.test_res,

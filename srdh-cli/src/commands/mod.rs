@@ -7,13 +7,144 @@ pub mod info;
 pub mod rays;
 pub mod trace;
 
-use anyhow::Context;
+use anyhow::{bail, Context};
 use memmap2::Mmap;
+use srdh_build::procedural::ProceduralSpec;
+use srdh_build::scene::Scene;
 use std::fs::File;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-/// Map a file read-only.
+/// Largest N of an N×N render: pixels are numbered `py·N + px` in a `u32`.
+pub const MAX_RES: u32 = 65_535;
+
+/// The parser of every `--res`-like option: 1 ..= [`MAX_RES`].
+pub fn resolution() -> clap::builder::RangedI64ValueParser<u32> {
+    clap::value_parser!(u32).range(1..=i64::from(MAX_RES))
+}
+
+/// Check that an N×N render of a scene with `lights` lights cannot make
+/// more shadow rays than a ray set holds (`u32::MAX`: the `*.rays` count, and
+/// how the builders number training rays).
+pub fn check_render(option: &str, res: u32, lights: usize) -> anyhow::Result<()> {
+    let most = u64::from(res) * u64::from(res) * lights as u64;
+    if most > u64::from(u32::MAX) {
+        bail!(
+            "{option} {res}: a {res}×{res} render with {lights} light{} can make up to {most} shadow rays, more than the {} a ray set holds",
+            if lights == 1 { "" } else { "s" },
+            u32::MAX
+        );
+    }
+    Ok(())
+}
+
+/// Most threads `--threads` may ask for: far more than any machine has cores,
+/// far fewer than make thread creation fail (which std reports by aborting).
+pub const MAX_THREADS: usize = 1024;
+
+/// The parser of `--threads`: 1 ..= [`MAX_THREADS`].
+pub fn thread_count(text: &str) -> Result<usize, String> {
+    match at_least_one(text)? {
+        n if n > MAX_THREADS => Err(format!("at most {MAX_THREADS} threads")),
+        n => Ok(n),
+    }
+}
+
+/// The parser of counts that must be at least one.
+pub fn at_least_one(text: &str) -> Result<usize, String> {
+    match text.parse::<usize>() {
+        Ok(0) => Err("must be at least 1".to_owned()),
+        Ok(n) => Ok(n),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
+/// Where a scene comes from: a `scene.toml` or a generator (exactly one).
+#[derive(clap::Args)]
+#[group(required = true, multiple = false)]
+pub struct SceneArg {
+    /// The scene description (`scene.toml`).
+    #[arg(value_name = "SCENE")]
+    scene: Option<PathBuf>,
+    /// Generate the scene in memory instead of loading one:
+    /// KIND:TRIANGLES[:SEED], e.g. `city:10M`.
+    ///
+    /// The only kind is `city`: a grid of buildings whose facades are
+    /// tessellated per storey and bay, on a ground quad, lit by a sun, a sky
+    /// quad and a street lamp, with exactly TRIANGLES triangles (`k` and `M`
+    /// suffixes allowed). The same spec always gives the same scene; SEED
+    /// (default 0) varies the buildings.
+    #[arg(long, value_name = "KIND:TRIANGLES[:SEED]")]
+    procedural: Option<ProceduralSpec>,
+}
+
+impl SceneArg {
+    /// Load or generate the scene.
+    pub fn load(&self) -> anyhow::Result<Scene> {
+        match (&self.scene, &self.procedural) {
+            (_, Some(spec)) => Ok(spec.generate()),
+            (Some(path), None) => Ok(Scene::load(path)?),
+            (None, None) => bail!("no scene given"),
+        }
+    }
+
+    /// The scene file's path, or the procedural spec, for messages.
+    pub fn describe(&self) -> String {
+        match (&self.scene, &self.procedural) {
+            (_, Some(spec)) => spec.to_string(),
+            (Some(path), None) => path.display().to_string(),
+            (None, None) => String::new(),
+        }
+    }
+
+    /// A short name: the scene's directory for `…/NAME/scene.toml`, else the
+    /// file stem; the spec for a generated scene.
+    pub fn name(&self) -> String {
+        match (&self.scene, &self.procedural) {
+            (Some(path), None) => bench::scene_name(path),
+            _ => self.describe(),
+        }
+    }
+}
+
+/// Check, before any long computation, that `path` can be an output file:
+/// not a directory, in a directory that exists.
+pub fn check_output(path: &Path) -> anyhow::Result<()> {
+    if path.as_os_str().is_empty() {
+        bail!("the output path is empty");
+    }
+    if path.is_dir() {
+        bail!("cannot write {}: it is a directory", path.display());
+    }
+    let dir = match path.parent() {
+        Some(dir) if !dir.as_os_str().is_empty() => dir,
+        _ => Path::new("."),
+    };
+    match std::fs::metadata(dir) {
+        Ok(meta) if meta.is_dir() => Ok(()),
+        Ok(_) => bail!(
+            "cannot write {}: {} is not a directory",
+            path.display(),
+            dir.display()
+        ),
+        Err(e) => bail!(
+            "cannot write {}: directory {}: {e}",
+            path.display(),
+            dir.display()
+        ),
+    }
+}
+
+/// Map a regular file read-only.
 pub fn map_file(path: &Path) -> anyhow::Result<Mmap> {
+    // Look first: opening a FIFO would block, and mapping a directory fails
+    // with an unhelpful "No such device".
+    let meta = std::fs::metadata(path).with_context(|| format!("cannot open {}", path.display()))?;
+    if meta.is_dir() {
+        bail!("cannot read {}: it is a directory, not a file", path.display());
+    }
+    if !meta.is_file() {
+        bail!("cannot read {}: not a regular file", path.display());
+    }
     let file = File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
     // SAFETY: the map is read-only and private to this process; the file must
     // not be truncated while mapped (it is validated right after mapping, and a

@@ -1,19 +1,19 @@
 //! `srdh rays`
 
+use super::SceneArg;
 use anyhow::Context;
 use srdh_build::rayfile::write_rays;
 use srdh_build::raygen::shadow_rays;
 use srdh_build::sah::{build_sah, SahConfig};
-use srdh_build::scene::Scene;
 use std::path::PathBuf;
 
 /// Generate the shadow rays of an N×N render.
 #[derive(clap::Args)]
 pub struct Args {
-    /// The scene description (`scene.toml`).
-    scene: PathBuf,
+    #[command(flatten)]
+    scene: SceneArg,
     /// Image resolution N (N×N primary rays).
-    #[arg(long, default_value_t = 256)]
+    #[arg(long, default_value_t = 256, value_parser = super::resolution())]
     res: u32,
     /// Where to write the rays (replaced atomically).
     #[arg(short, long)]
@@ -24,7 +24,9 @@ pub struct Args {
 }
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
-    let scene = Scene::load(&args.scene)?;
+    super::check_output(&args.output)?;
+    let scene = args.scene.load()?;
+    super::check_render("--res", args.res, scene.lights.len())?;
     let bvh = build_sah(&scene.triangles, &SahConfig::default()).context("SAH build failed")?;
     let rays = shadow_rays(&scene, &bvh.view(), args.res, args.seed);
     write_rays(&args.output, &rays)?;

@@ -17,10 +17,10 @@ pub struct Args {
     #[arg(short, long)]
     output: Option<PathBuf>,
     /// Threads for the timed passes.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = super::thread_count)]
     threads: usize,
     /// Timed passes; the median is reported.
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = 5, value_parser = super::at_least_one)]
     passes: usize,
     /// Print one JSON object instead of a table.
     #[arg(long)]
@@ -28,6 +28,9 @@ pub struct Args {
 }
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
+    if let Some(path) = &args.output {
+        super::check_output(path)?;
+    }
     let blob_map = super::map_file(&args.blob)?;
     let bvh = BvhView::from_bytes(&blob_map)
         .with_context(|| format!("{} is not a valid srdh blob", args.blob.display()))?;

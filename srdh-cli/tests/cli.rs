@@ -1,0 +1,634 @@
+//! The `srdh` binary end to end: every kind of bad input fails with one line
+//! on stderr that says what and where, never a panic; the success paths
+//! (bake for each method, info, rays, trace, demo --export, --procedural)
+//! produce files that the library accepts and answers that match a brute
+//! force.
+
+use srdh_build::blob::{encode_blob, read_blob};
+use srdh_build::procedural::city;
+use srdh_build::rayfile::{encode_rays, read_rays};
+use srdh_build::raygen::shadow_rays;
+use srdh_build::sah::{build_sah, SahConfig};
+use srdh_build::scene::Scene;
+use srdh_core::{occluded_brute_force, BvhView};
+use std::ffi::OsStr;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// Run `srdh` with backtraces enabled, so a panic could not hide one.
+fn srdh<I, S>(args: I) -> Output
+where
+    I: IntoIterator<Item = S>,
+    S: AsRef<OsStr>,
+{
+    Command::new(env!("CARGO_BIN_EXE_srdh"))
+        .args(args)
+        .env("RUST_BACKTRACE", "1")
+        .output()
+        .expect("cannot run srdh")
+}
+
+fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+/// `srdh args` succeeds; its stdout.
+fn ok<I, S>(args: I) -> String
+where
+    I: IntoIterator<Item = S>,
+    S: AsRef<OsStr>,
+{
+    let args: Vec<_> = args.into_iter().map(|a| a.as_ref().to_owned()).collect();
+    let out = srdh(&args);
+    assert!(
+        out.status.success(),
+        "srdh {args:?} failed: {}{}",
+        text(&out.stdout),
+        text(&out.stderr)
+    );
+    text(&out.stdout)
+}
+
+/// `srdh args` fails with exactly one line on stderr, `srdh: error: …`,
+/// containing every needle, nothing on stdout, and no panic.
+fn fails(args: &[&OsStr], needles: &[&str]) {
+    let out = srdh(args);
+    let stderr = text(&out.stderr);
+    let what = format!("srdh {args:?}: status {:?}, stderr {stderr:?}", out.status.code());
+    assert!(!out.status.success(), "{what}");
+    // Exit statuses 1 (failed) and 2 (usage); a panic would be 101, an abort
+    // a signal (no code).
+    assert!(matches!(out.status.code(), Some(1 | 2)), "{what}");
+    assert_eq!(stderr.lines().count(), 1, "{what}");
+    assert!(
+        stderr.starts_with("srdh: error: ") && stderr.ends_with('\n'),
+        "{what}"
+    );
+    for needle in needles {
+        assert!(stderr.contains(needle), "{what}: no {needle:?}");
+    }
+    for banned in ["panicked", "backtrace", "RUST_BACKTRACE", "at src/", ".rs:"] {
+        assert!(!stderr.contains(banned), "{what}: {banned:?}");
+    }
+    assert!(out.stdout.is_empty(), "{what}: stdout {:?}", text(&out.stdout));
+}
+
+/// Paths and strings as `srdh` arguments.
+macro_rules! args {
+    ($($a:expr),* $(,)?) => { &[$(OsStr::new(&$a)),*][..] };
+}
+
+/// A small scene: a floor, a floating box that shadows it, a tilted quad.
+const OBJ: &str = "\
+# floor
+v -2 0 -2
+v 2 0 -2
+v 2 0 2
+v -2 0 2
+f 1 2 3 4
+# box [-0.5, 0.5] x [0.5, 1.5] x [-0.5, 0.5]
+v -0.5 0.5 -0.5
+v 0.5 0.5 -0.5
+v 0.5 1.5 -0.5
+v -0.5 1.5 -0.5
+v -0.5 0.5 0.5
+v 0.5 0.5 0.5
+v 0.5 1.5 0.5
+v -0.5 1.5 0.5
+f 5 6 7 8
+f 10 9 12 11
+f 9 5 8 12
+f 6 10 11 7
+f 8 7 11 12
+f 9 10 6 5
+# a tilted panel
+v 1 0 1
+v 1.8 0 1
+v 1.8 1 1.6
+f 13 14 15
+";
+
+const TOML: &str = r#"
+mesh = "mesh.obj"
+[camera]
+eye = [3, 4, 5]
+target = [0, 0.5, 0]
+up = [0, 1, 0]
+fov_y_deg = 50
+[[lights]]
+kind = "point"
+position = [0.2, 4, 0.1]
+[[lights]]
+kind = "quad"
+corner = [-1, 3.5, -1]
+edge_u = [0.8, 0, 0]
+edge_v = [0, 0, 0.8]
+"#;
+
+struct Fixture {
+    dir: tempfile::TempDir,
+}
+
+impl Fixture {
+    fn new() -> Fixture {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("mesh.obj"), OBJ).unwrap();
+        std::fs::write(dir.path().join("scene.toml"), TOML).unwrap();
+        Fixture { dir }
+    }
+
+    fn path(&self, name: &str) -> PathBuf {
+        self.dir.path().join(name)
+    }
+
+    fn write(&self, name: &str, bytes: impl AsRef<[u8]>) -> PathBuf {
+        let path = self.path(name);
+        std::fs::write(&path, bytes).unwrap();
+        path
+    }
+
+    /// A blob of the scene and a ray set for it.
+    fn blob_and_rays(&self) -> (PathBuf, PathBuf) {
+        let (scene, blob, rays) = (self.path("scene.toml"), self.path("a.srdh"), self.path("a.rays"));
+        if !blob.exists() {
+            ok(args!["bake", scene, "-o", blob, "--method", "sah"]);
+            ok(args!["rays", scene, "--res", "8", "-o", rays]);
+        }
+        (blob, rays)
+    }
+}
+
+#[test]
+fn missing_directory_and_wrong_kind_of_file_are_one_line_errors() {
+    let f = Fixture::new();
+    let (blob, rays) = f.blob_and_rays();
+    let missing = f.path("missing.srdh");
+    let dir = f.dir.path().to_owned();
+    let d = dir.display().to_string();
+    let (b, r) = (blob.display().to_string(), rays.display().to_string());
+
+    fails(args!["info", missing], &["missing.srdh", "No such file"]);
+    fails(args!["info", dir], &[&d, "is a directory"]);
+    fails(
+        args!["trace", blob, f.path("missing.rays")],
+        &["missing.rays", "No such file"],
+    );
+    fails(args!["trace", blob, dir], &[&d, "is a directory"]);
+    fails(
+        args!["bake", f.path("nope.toml"), "-o", f.path("x.srdh")],
+        &["nope.toml", "No such file"],
+    );
+    fails(
+        args!["bake", dir, "-o", f.path("x.srdh")],
+        &[&d, "Is a directory"],
+    );
+    fails(
+        args!["rays", dir, "-o", f.path("x.rays")],
+        &[&d, "Is a directory"],
+    );
+    // A ray file given as a blob and a blob given as rays, both ways round.
+    fails(args!["info", rays], &[&r, "not a valid srdh blob", "bad magic"]);
+    fails(args!["trace", rays, rays], &[&r, "not a valid srdh blob"]);
+    fails(
+        args!["trace", blob, blob],
+        &[&b, "not a valid ray file", "SRDHRAYS"],
+    );
+    // Binary files given as the scene description.
+    fails(args!["bake", blob, "-o", f.path("x.srdh")], &[&b, "UTF-8"]);
+    // No output was left by any of the failed bakes.
+    assert!(!f.path("x.srdh").exists() && !f.path("x.rays").exists());
+}
+
+#[test]
+fn damaged_files_are_one_line_errors() {
+    let f = Fixture::new();
+    let (blob, rays) = f.blob_and_rays();
+    let good = std::fs::read(&blob).unwrap();
+    let named = |name: &str| f.path(name).display().to_string();
+
+    let p = f.write("truncated.srdh", &good[..good.len() - 7]);
+    fails(args!["info", p], &[&named("truncated.srdh"), "truncated blob"]);
+    let p = f.write("header-only.srdh", &good[..20]);
+    fails(args!["info", p], &[&named("header-only.srdh"), "truncated blob"]);
+    let p = f.write("empty.srdh", b"");
+    fails(
+        args!["info", p],
+        &[&named("empty.srdh"), "truncated blob: 0 bytes"],
+    );
+    let mut flipped = good.clone();
+    let last = flipped.len() - 1;
+    flipped[last] ^= 0x40;
+    let p = f.write("flipped.srdh", &flipped);
+    fails(args!["info", p], &[&named("flipped.srdh"), "checksum mismatch"]);
+    let mut long = good.clone();
+    long.push(0);
+    let p = f.write("long.srdh", &long);
+    fails(
+        args!["trace", p, rays],
+        &[&named("long.srdh"), "the header accounts for"],
+    );
+
+    let good_rays = std::fs::read(&rays).unwrap();
+    let p = f.write("truncated.rays", &good_rays[..good_rays.len() - 1]);
+    fails(args!["trace", blob, p], &[&named("truncated.rays"), "must be"]);
+    let p = f.write("short.rays", &good_rays[..9]);
+    fails(
+        args!["trace", blob, p],
+        &[&named("short.rays"), "truncated header"],
+    );
+}
+
+#[test]
+fn bad_scenes_and_meshes_are_one_line_errors_with_a_line_number() {
+    let f = Fixture::new();
+    let out = f.path("x.srdh");
+    let named = |name: &str| f.path(name).display().to_string();
+
+    let p = f.write("garbage.toml", "mesh = \"mesh.obj\"\n[camera\neye = [0, 0, 0]\n");
+    fails(
+        args!["bake", p, "-o", out],
+        &[&format!("{}:2:", named("garbage.toml")), "TOML syntax error"],
+    );
+    let p = f.write("noise.toml", [0x93u8, 0x00, 0xff, 0x10].repeat(50));
+    fails(args!["bake", p, "-o", out], &[&named("noise.toml"), "UTF-8"]);
+    let p = f.write(
+        "schema.toml",
+        TOML.replace("fov_y_deg = 50", "fov_y_deg = 50\nzoom = 2"),
+    );
+    fails(
+        args!["bake", p, "-o", out],
+        &[&named("schema.toml"), "unknown field `zoom`"],
+    );
+    let p = f.write("fov.toml", TOML.replace("fov_y_deg = 50", "fov_y_deg = 0"));
+    fails(
+        args!["rays", p, "-o", f.path("x.rays")],
+        &[&named("fov.toml"), "camera.fov_y_deg"],
+    );
+
+    // A face that names vertex 9 of 3 (tobj finds it when the group ends).
+    f.write("bad-face.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n");
+    let p = f.write("bad-face.toml", TOML.replace("mesh.obj", "bad-face.obj"));
+    fails(
+        args!["bake", p, "-o", out],
+        &[&named("bad-face.obj"), "face vertex index out of bounds"],
+    );
+    f.write("bad-number.obj", "v 0 0 0\nv 1 zero 0\nv 0 1 0\nf 1 2 3\n");
+    let p = f.write("bad-number.toml", TOML.replace("mesh.obj", "bad-number.obj"));
+    fails(args!["bake", p, "-o", out], &[&named("bad-number.obj"), "line 2"]);
+    let p = f.write("no-mesh.toml", TOML.replace("mesh.obj", "absent.obj"));
+    fails(
+        args!["bake", p, "-o", out],
+        &[&named("absent.obj"), "cannot read mesh"],
+    );
+    f.write("empty.obj", "# nothing\n");
+    let p = f.write("empty-mesh.toml", TOML.replace("mesh.obj", "empty.obj"));
+    fails(
+        args!["bake", p, "-o", out],
+        &[&named("empty.obj"), "no triangles"],
+    );
+    assert!(!out.exists());
+}
+
+#[test]
+fn bad_options_and_outputs_are_one_line_errors() {
+    let f = Fixture::new();
+    let (blob, rays) = f.blob_and_rays();
+    let scene = f.path("scene.toml");
+    let x = f.path("x.srdh");
+
+    fails(
+        args!["rays", scene, "--res", "0", "-o", f.path("x.rays")],
+        &["--res", "'0'", "1..=65535"],
+    );
+    fails(
+        args!["rays", scene, "--res", "65536", "-o", f.path("x.rays")],
+        &["--res", "65536"],
+    );
+    fails(
+        args!["bake", scene, "-o", x, "--train-res", "0"],
+        &["--train-res", "'0'"],
+    );
+    fails(
+        args!["bake", scene, "-o", x, "--method", "fastest"],
+        &["--method", "'fastest'", "sah, ordered, srdh"],
+    );
+    fails(
+        args!["bake", scene, "-o", x, "--bins", "1"],
+        &["bins is 1", "2 to 256"],
+    );
+    fails(
+        args!["bake", scene, "-o", x, "--max-leaf", "0"],
+        &["max_leaf_size is 0"],
+    );
+    fails(
+        args!["bake", scene, "-o", x, "--sah-weight", "-1"],
+        &["sah_weight is -1"],
+    );
+    fails(
+        args!["bake", scene, "-o", x, "--sah-weight", "nan"],
+        &["sah_weight is NaN"],
+    );
+    fails(args!["bake", scene], &["--output"]);
+    fails(args!["bake", "-o", x], &["<SCENE|--procedural"]);
+    fails(
+        args!["bake", scene, "--procedural", "city:10", "-o", x],
+        &["cannot be used with"],
+    );
+    fails(
+        args!["bake", "--procedural", "city:ten", "-o", x],
+        &["city:ten", "not a number"],
+    );
+    fails(
+        args!["bake", "--procedural", "town:10", "-o", x],
+        &["unknown procedural scene kind \"town\""],
+    );
+    fails(
+        args!["bake", "--procedural", "city:3000000000", "-o", x],
+        &["exceed the limit of 2147483647"],
+    );
+    fails(
+        args!["trace", blob, rays, "--passes", "0"],
+        &["--passes", "at least 1"],
+    );
+    fails(
+        args!["trace", blob, rays, "--threads", "0"],
+        &["--threads", "at least 1"],
+    );
+    fails(
+        args!["trace", blob, rays, "--threads", "100000"],
+        &["--threads", "at most 1024"],
+    );
+    fails(
+        args!["demo", "--test-res", "40000"],
+        &["--test-res 40000", "4294967295"],
+    );
+    fails(args!["frobnicate"], &["unrecognized subcommand 'frobnicate'"]);
+    fails(args!["info"], &["<BLOB>"]);
+
+    // Outputs that cannot be written fail before any work, naming the path.
+    let dir = f.dir.path().display().to_string();
+    fails(
+        args!["bake", scene, "-o", f.dir.path()],
+        &[&dir, "is a directory"],
+    );
+    let nowhere = f.path("no/such/dir/x.srdh");
+    fails(
+        args!["bake", scene, "-o", nowhere],
+        &[&nowhere.display().to_string(), "No such file"],
+    );
+    let occ = f.path("no/such/dir/x.occ");
+    fails(
+        args!["trace", blob, rays, "-o", occ],
+        &[&occ.display().to_string()],
+    );
+    fails(args!["rays", scene, "-o", f.dir.path()], &["is a directory"]);
+    let under_file = blob.join("x.srdh");
+    fails(args!["bake", scene, "-o", under_file], &["is not a directory"]);
+    assert!(!x.exists());
+}
+
+#[test]
+fn an_unreadable_file_is_a_one_line_error() {
+    use std::os::unix::fs::PermissionsExt;
+    let f = Fixture::new();
+    let (blob, _) = f.blob_and_rays();
+    let scene = f.path("scene.toml");
+    let mesh = f.path("mesh.obj");
+    for path in [&blob, &scene, &mesh] {
+        std::fs::set_permissions(path, std::fs::Permissions::from_mode(0o000)).unwrap();
+    }
+    // Root (and CAP_DAC_OVERRIDE) reads anything: find out by trying.
+    if std::fs::read(&blob).is_ok() {
+        eprintln!(
+            "skipping an_unreadable_file_is_a_one_line_error: mode 000 files are readable (running as root)"
+        );
+        return;
+    }
+    let b = blob.display().to_string();
+    fails(args!["info", blob], &[&b, "Permission denied"]);
+    let s = scene.display().to_string();
+    fails(
+        args!["bake", scene, "-o", f.path("x.srdh")],
+        &[&s, "Permission denied"],
+    );
+    std::fs::set_permissions(&scene, std::fs::Permissions::from_mode(0o644)).unwrap();
+    let m = mesh.display().to_string();
+    fails(
+        args!["bake", scene, "-o", f.path("x.srdh")],
+        &[&m, "Permission denied"],
+    );
+}
+
+/// The brute-force answer of every ray of `rays` against the scene's
+/// triangles, as `*.occ` bytes.
+fn brute_force(scene: &Path, rays: &Path) -> Vec<u8> {
+    let scene = Scene::load(scene).unwrap();
+    read_rays(rays)
+        .unwrap()
+        .iter()
+        .map(|r| u8::from(occluded_brute_force(&scene.triangles, r)))
+        .collect()
+}
+
+#[test]
+fn every_method_bakes_and_traces_the_brute_force_answers() {
+    let f = Fixture::new();
+    let scene = f.path("scene.toml");
+    let rays = f.path("eval.rays");
+    let out = ok(args!["rays", scene, "--res", "24", "-o", rays]);
+    assert!(out.contains("shadow rays (24×24 render)"), "{out}");
+    let expected = brute_force(&scene, &rays);
+    let occluded = expected.iter().filter(|&&b| b == 1).count();
+    assert!(
+        occluded > 0 && occluded < expected.len(),
+        "{occluded} of {}",
+        expected.len()
+    );
+
+    for method in ["sah", "ordered", "srdh"] {
+        let blob = f.path(&format!("{method}.srdh"));
+        let out = ok(args![
+            "bake",
+            scene,
+            "-o",
+            blob,
+            "--method",
+            method,
+            "--train-res",
+            "8"
+        ]);
+        assert!(out.starts_with("baked 15 triangles into "), "{out}");
+        assert!(out.contains("stages: SAH "), "{out}");
+        assert_eq!(out.contains("SRDH build"), method == "srdh", "{out}");
+        let bytes = read_blob(&blob).unwrap();
+        assert_eq!(BvhView::from_bytes(&bytes).unwrap().triangles().len(), 15);
+
+        let info = ok(args!["info", blob]);
+        assert!(info.contains("triangles       15\n"), "{info}");
+        assert!(
+            info.contains(&format!("bytes           {} ", bytes.len())),
+            "{info}"
+        );
+
+        let occ = f.path(&format!("{method}.occ"));
+        ok(args!["trace", blob, rays, "-o", occ, "--passes", "2"]);
+        assert_eq!(std::fs::read(&occ).unwrap(), expected, "{method}");
+
+        let json = ok(args![
+            "trace",
+            blob,
+            rays,
+            "--json",
+            "--passes",
+            "1",
+            "--threads",
+            "2"
+        ]);
+        assert_eq!(json.lines().count(), 1, "{json}");
+        let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+        let object = v.as_object().unwrap();
+        let mut keys: Vec<&str> = object.keys().map(String::as_str).collect();
+        keys.sort_unstable();
+        assert_eq!(
+            keys,
+            [
+                "mrays_per_s",
+                "nodes_per_ray",
+                "occluded",
+                "occluded_fraction",
+                "rays",
+                "seconds",
+                "tris_per_ray"
+            ]
+        );
+        assert_eq!(v["rays"].as_u64(), Some(expected.len() as u64));
+        assert_eq!(v["occluded"].as_u64(), Some(occluded as u64));
+        let fraction = v["occluded_fraction"].as_f64().unwrap();
+        assert!((fraction - occluded as f64 / expected.len() as f64).abs() < 1e-12);
+        for key in ["nodes_per_ray", "tris_per_ray", "mrays_per_s", "seconds"] {
+            let x = v[key].as_f64().unwrap_or(-1.0);
+            assert!(x.is_finite() && x >= 0.0, "{key} = {}", v[key]);
+        }
+        assert!(v["nodes_per_ray"].as_f64().unwrap() >= 1.0);
+    }
+}
+
+#[test]
+fn rays_are_the_librarys_rays_and_empty_sets_trace() {
+    let f = Fixture::new();
+    let scene = f.path("scene.toml");
+    let rays = f.path("r.rays");
+    ok(args!["rays", scene, "--res", "8", "-o", rays, "--seed", "3"]);
+    let loaded = Scene::load(&scene).unwrap();
+    let bvh = build_sah(&loaded.triangles, &SahConfig::default()).unwrap();
+    let expected = shadow_rays(&loaded, &bvh.view(), 8, 3);
+    assert!(!expected.is_empty() && expected.len() <= 8 * 8 * 2);
+    assert_eq!(std::fs::read(&rays).unwrap(), encode_rays(&expected).unwrap());
+
+    // An empty ray set is valid: zero rays, zero occluded.
+    let (blob, _) = f.blob_and_rays();
+    let empty = f.write("empty.rays", encode_rays(&[]).unwrap());
+    let json = ok(args!["trace", blob, empty, "--json", "--passes", "1"]);
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert_eq!((v["rays"].as_u64(), v["occluded"].as_u64()), (Some(0), Some(0)));
+    let occ = f.path("empty.occ");
+    ok(args!["trace", blob, empty, "-o", occ, "--passes", "1"]);
+    assert!(std::fs::read(&occ).unwrap().is_empty());
+}
+
+#[test]
+fn demo_export_writes_a_scene_that_bakes() {
+    let f = Fixture::new();
+    let dir = f.path("exported/demo");
+    let out = ok(args!["demo", "--export", dir]);
+    assert!(out.starts_with("wrote "), "{out}");
+    let scene = dir.join("scene.toml");
+    assert_eq!(
+        Scene::load(&scene).unwrap().triangles,
+        srdh_build::demo::demo_scene().triangles
+    );
+    let blob = f.path("demo.srdh");
+    let out = ok(args!["bake", scene, "-o", blob, "--method", "sah"]);
+    assert!(
+        out.starts_with(&format!(
+            "baked {} triangles",
+            srdh_build::demo::demo_scene().triangles.len()
+        )),
+        "{out}"
+    );
+    read_blob(&blob).unwrap();
+}
+
+#[test]
+fn procedural_bakes_are_the_librarys_trees() {
+    let f = Fixture::new();
+    let blob = f.path("city.srdh");
+    let out = ok(args![
+        "bake",
+        "--procedural",
+        "city:20k:5",
+        "-o",
+        blob,
+        "--method",
+        "sah"
+    ]);
+    assert!(out.starts_with("baked 20000 triangles"), "{out}");
+    let scene = city(20_000, 5);
+    let bvh = build_sah(&scene.triangles, &SahConfig::default()).unwrap();
+    assert_eq!(
+        std::fs::read(&blob).unwrap(),
+        encode_blob(bvh.view()).unwrap().as_slice()
+    );
+
+    // The same scene's rays, traced through an SRDH bake of it, give the
+    // brute-force answers.
+    let rays = f.path("city.rays");
+    ok(args![
+        "rays",
+        "--procedural",
+        "city:20k:5",
+        "--res",
+        "16",
+        "-o",
+        rays
+    ]);
+    let srdh = f.path("city-srdh.srdh");
+    ok(args![
+        "bake",
+        "--procedural",
+        "city:20k:5",
+        "-o",
+        srdh,
+        "--train-res",
+        "8"
+    ]);
+    let occ = f.path("city.occ");
+    ok(args!["trace", srdh, rays, "-o", occ, "--passes", "1"]);
+    let expected: Vec<u8> = read_rays(&rays)
+        .unwrap()
+        .iter()
+        .map(|r| u8::from(occluded_brute_force(&scene.triangles, r)))
+        .collect();
+    assert!(!expected.is_empty());
+    assert_eq!(std::fs::read(&occ).unwrap(), expected);
+}
+
+#[test]
+fn help_and_version_go_to_stdout() {
+    for args in [
+        &["--help"][..],
+        &["--version"],
+        &["bake", "--help"],
+        &["help", "trace"],
+    ] {
+        let out = srdh(args);
+        assert!(out.status.success(), "{args:?}");
+        assert!(out.stderr.is_empty(), "{args:?}");
+        assert!(!out.stdout.is_empty(), "{args:?}");
+    }
+    let help = ok(["bake", "--help"]);
+    assert!(
+        help.contains("--procedural") && help.contains("city:10M"),
+        "{help}"
+    );
+}
