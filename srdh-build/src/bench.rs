@@ -329,11 +329,17 @@ pub fn run_bench(
         });
     }
 
+    let mrays_per_s = if config.timed_passes > 0 {
+        progress.stage("timing (one thread, methods interleaved)");
+        time_side_by_side(&candidates, &test_rays, config.timed_passes)?
+    } else {
+        vec![None; candidates.len()]
+    };
+
     progress.stage("counting the test rays");
     let (reference_counts, reference) = count(&sah.view(), &test_rays);
     let mut methods = Vec::new();
-    let mut timed_views = Vec::new();
-    for c in &candidates {
+    for (c, mrays_per_s) in candidates.iter().zip(mrays_per_s) {
         let (counts, answers) = count(&c.bvh.view(), &test_rays);
         if let Some(ray) = answers.iter().zip(&reference).position(|(a, b)| a != b) {
             return Err(BenchError::AnswersDiffer {
@@ -341,25 +347,19 @@ pub fn run_bench(
                 ray,
             });
         }
-        methods.push(result(
-            c.name,
-            &counts,
-            c.build_s,
-            Some(encode_blob(c.bvh.view())?.len()),
-        ));
-        timed_views.push(methods.len() - 1);
+        let bytes = encode_blob(c.bvh.view())?.len();
+        methods.push(MethodResult {
+            mrays_per_s,
+            ..result(c.name, &counts, c.build_s, Some(bytes))
+        });
     }
     let random: Vec<(bool, TraversalStats)> = test_rays
         .par_iter()
         .enumerate()
         .map(|(i, r)| random_order_stats(&sah, r, i as u64))
         .collect();
+    // The coin follows the four fixed orders.
     methods.insert(4, result("sah-random", &sum_stats(&random), sah_s, None));
-    for i in &mut timed_views {
-        if *i >= 4 {
-            *i += 1;
-        }
-    }
     if config.perfect {
         progress.stage("oracle lower bound");
         let oracle: Vec<(bool, TraversalStats)> = test_rays
@@ -370,27 +370,6 @@ pub fn run_bench(
         counts.occluded = reference_counts.occluded;
         methods.push(result("oracle-sah", &counts, sah_s, None));
     }
-
-    if config.timed_passes > 0 {
-        progress.stage("timing (one thread, methods interleaved)");
-        // Round-robin passes, so that drift in the machine's speed falls on
-        // every method alike.
-        let mut times: Vec<Vec<Duration>> = vec![Vec::new(); candidates.len()];
-        for _ in 0..config.timed_passes {
-            for (c, t) in candidates.iter().zip(&mut times) {
-                t.push(time_passes(&c.bvh.view(), &test_rays, 1, 1)?.median_pass);
-            }
-        }
-        for (slot, mut t) in timed_views.iter().zip(times) {
-            t.sort();
-            let median = t[t.len() / 2].as_secs_f64();
-            methods[*slot].mrays_per_s = Some(if median > 0.0 {
-                test_rays.len() as f64 / median / 1e6
-            } else {
-                0.0
-            });
-        }
-    }
     Ok(BenchReport {
         scene: scene_name.to_owned(),
         triangles: scene.triangles.len(),
@@ -400,6 +379,33 @@ pub fn run_bench(
         methods,
         stages,
     })
+}
+
+/// Median one-thread Mrays/s of each candidate, passes taken round-robin so
+/// that drift in the machine's speed falls on every method alike.
+fn time_side_by_side(
+    candidates: &[Candidate],
+    rays: &[Ray],
+    passes: usize,
+) -> Result<Vec<Option<f64>>, BenchError> {
+    let mut times: Vec<Vec<Duration>> = vec![Vec::new(); candidates.len()];
+    for _ in 0..passes {
+        for (c, t) in candidates.iter().zip(&mut times) {
+            t.push(time_passes(&c.bvh.view(), rays, 1, 1)?.median_pass);
+        }
+    }
+    Ok(times
+        .into_iter()
+        .map(|mut t| {
+            t.sort();
+            let median = t[t.len() / 2].as_secs_f64();
+            Some(if median > 0.0 {
+                rays.len() as f64 / median / 1e6
+            } else {
+                0.0
+            })
+        })
+        .collect())
 }
 
 fn result(name: &str, counts: &Counts, build_s: f64, bytes: Option<usize>) -> MethodResult {
