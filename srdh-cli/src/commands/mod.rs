@@ -66,7 +66,7 @@ pub struct SceneArg {
     #[arg(value_name = "SCENE")]
     scene: Option<PathBuf>,
     /// Generate the scene in memory instead of loading one:
-    /// KIND:TRIANGLES[:SEED], e.g. `city:10M`.
+    /// `KIND:TRIANGLES[:SEED]`, e.g. `city:10M`.
     ///
     /// The only kind is `city`: a grid of buildings whose facades are
     /// tessellated per storey and bay, on a ground quad, lit by a sun, a sky
