@@ -2,7 +2,7 @@
 
 use crate::Node;
 use bytemuck::{Pod, Zeroable};
-use glam::{BVec3A, Vec3A, Vec4};
+use glam::{BVec3A, Vec3, Vec3A, Vec4};
 
 /// A ray segment: points `origin + t·dir` with `tmin <= t <= tmax`.
 ///
@@ -150,15 +150,15 @@ impl Triangle {
         // exactly `tmin` or `tmax` (an origin on the triangle's plane, say) is
         // decided as an exact evaluation decides it, not by the rounding of
         // the sheared frame. Only triangles that pass the edge tests get here.
-        let wide = |p: [f32; 3]| glam::DVec3::new(f64::from(p[0]), f64::from(p[1]), f64::from(p[2]));
-        let origin = wide(ray.origin.to_array());
+        let wide = |p: [f32; 3]| Vec3::from_array(p).as_dvec3();
+        let origin = ray.origin.as_dvec3();
         let (a, b, c) = (
             wide(self.v[0]) - origin,
             wide(self.v[1]) - origin,
             wide(self.v[2]) - origin,
         );
         let normal = (b - a).cross(c - a);
-        let denominator = normal.dot(wide(ray.dir.to_array()));
+        let denominator = normal.dot(ray.dir.as_dvec3());
         if denominator == 0.0 || !denominator.is_finite() {
             return None;
         }
@@ -172,8 +172,8 @@ impl Triangle {
 }
 
 /// The line meets the triangle when the three edge functions do not have
-/// strictly opposite signs; all three zero is a degenerate case the
-/// determinant rejects later.
+/// strictly opposite signs (a zero is on an edge, edges count). All three
+/// zero means a degenerate triangle or a ray in its plane: no hit.
 #[inline]
 fn edge_signs_agree<T: PartialOrd + Default>(u: T, v: T, w: T) -> bool {
     let zero = T::default();
