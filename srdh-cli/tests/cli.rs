@@ -632,3 +632,35 @@ fn help_and_version_go_to_stdout() {
         "{help}"
     );
 }
+
+#[test]
+fn bench_writes_its_json_report_and_chart() {
+    let f = Fixture::new();
+    let (json, chart) = (f.path("report.json"), f.path("report.svg"));
+    let scene = f.path("scene.toml");
+    let out = ok(args![
+        "bench",
+        scene,
+        "--train-res",
+        "4",
+        "--test-res",
+        "8",
+        "--passes",
+        "1",
+        "--json",
+        json,
+        "--chart",
+        chart
+    ]);
+    assert!(out.contains("srdh-all"), "{out}");
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    assert_eq!(report["methods"].as_array().unwrap().len(), 10);
+    let svg = std::fs::read_to_string(&chart).unwrap();
+    assert!(
+        svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"),
+        "not an SVG document"
+    );
+    for method in ["sah-left", "ordered", "srdh-all", "oracle-sah"] {
+        assert!(svg.contains(method), "the chart does not name {method}");
+    }
+}

@@ -33,6 +33,9 @@ pub struct Args {
     /// Rounds of bottom-up kernel re-choice after each build.
     #[arg(long, default_value_t = BenchConfig::default().kernel_passes)]
     kernel_passes: usize,
+    /// Also draw cost per ray against preprocessing time, per method, as an SVG here.
+    #[arg(long, value_name = "SVG")]
+    chart: Option<PathBuf>,
     /// Also write the report as JSON here.
     #[arg(long)]
     json: Option<PathBuf>,
@@ -69,7 +72,7 @@ impl Drop for Spinner {
 }
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
-    if let Some(path) = &args.json {
+    for path in args.json.iter().chain(&args.chart) {
         super::check_output(path)?;
     }
     let scene = args.scene.load()?;
@@ -94,6 +97,9 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         let text = serde_json::to_string_pretty(&report)?;
         srdh_build::atomic::write_atomic(path, |w| w.write_all(text.as_bytes()))
             .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    if let Some(path) = &args.chart {
+        super::chart::write_chart(&report, path)?;
     }
     Ok(())
 }

@@ -2,6 +2,7 @@
 
 pub mod bake;
 pub mod bench;
+pub mod chart;
 pub mod demo;
 pub mod info;
 pub mod rays;

@@ -1,0 +1,90 @@
+//! `srdh bench --chart`: what each method costs to bake against what it saves
+//! at trace time, as an SVG.
+
+use anyhow::Context;
+use plotters::prelude::*;
+use srdh_build::bench::BenchReport;
+use std::path::Path;
+
+/// One point per method that makes a blob: preprocessing seconds (x) against
+/// box + triangle tests per test ray (y), labelled with the measured Mrays/s.
+/// The two methods that are not blobs (`sah-random`, a per-ray coin, and
+/// `oracle-sah`, a lower bound) are drawn as horizontal lines.
+pub fn write_chart(report: &BenchReport, path: &Path) -> anyhow::Result<()> {
+    let blobs: Vec<_> = report.methods.iter().filter(|m| m.bytes.is_some()).collect();
+    let x_max = blobs.iter().map(|m| m.build_s).fold(0.0, f64::max).max(1e-6) * 1.25;
+    let y_max = report
+        .methods
+        .iter()
+        .map(|m| m.cost_per_ray)
+        .fold(0.0, f64::max)
+        .max(1e-6)
+        * 1.1;
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (900, 560)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let caption = format!(
+            "{}: {} triangles, {} test rays, {:.1}% occluded",
+            report.scene,
+            report.triangles,
+            report.test_rays,
+            100.0 * report.occluded_fraction
+        );
+        let mut chart = ChartBuilder::on(&root)
+            .caption(caption, ("sans-serif", 20))
+            .margin(16)
+            .x_label_area_size(44)
+            .y_label_area_size(64)
+            .build_cartesian_2d(0.0..x_max, 0.0..y_max)?;
+        chart
+            .configure_mesh()
+            .light_line_style(WHITE)
+            .x_desc("preprocessing from the loaded scene, seconds")
+            .y_desc("box + triangle tests per test ray")
+            .draw()?;
+        for bound in report.methods.iter().filter(|m| m.bytes.is_none()) {
+            let y = bound.cost_per_ray;
+            let style = if bound.name == "oracle-sah" {
+                GREEN.stroke_width(2)
+            } else {
+                MAGENTA.stroke_width(2)
+            };
+            chart
+                .draw_series(LineSeries::new([(0.0, y), (x_max, y)], style))?
+                .label(if bound.name == "oracle-sah" {
+                    format!("oracle-sah: {y:.1}, lower bound for the SAH tree")
+                } else {
+                    format!("{}: {y:.1}, per-ray coin, no blob", bound.name)
+                })
+                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], style));
+        }
+        chart.draw_series(blobs.iter().map(|m| {
+            let color = if m.name.starts_with("srdh") {
+                RED
+            } else if m.name == "ordered" {
+                BLUE
+            } else {
+                BLACK
+            };
+            let label = match m.mrays_per_s {
+                Some(v) => format!("{} {v:.2} Mrays/s", m.name),
+                None => m.name.clone(),
+            };
+            // srdh-lr and srdh-all usually land close together: one label
+            // above its point, the other below.
+            let dy = if m.name == "srdh-lr" { 6 } else { -14 };
+            EmptyElement::at((m.build_s, m.cost_per_ray))
+                + Circle::new((0, 0), 5, color.filled())
+                + Text::new(label, (8, dy), ("sans-serif", 13))
+        }))?;
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK.mix(0.3))
+            .draw()?;
+        root.present()?;
+    }
+    srdh_build::atomic::write_atomic(path, |w| w.write_all(svg.as_bytes()))
+        .with_context(|| format!("cannot write {}", path.display()))
+}
