@@ -170,9 +170,13 @@ pub fn shadow_rays(scene: &Scene, bvh: &BvhView<'_>, resolution: u32, seed: u64)
     let mut rays = Vec::new();
     let _ = rays.try_reserve(scene.lights.len().saturating_mul((resolution as usize).pow(2)) / 2);
     for (pixel, origin) in shadow_origins(scene, bvh, resolution) {
-        let (px, py) = (pixel % resolution, pixel / resolution);
+        // Both fit: pixel < resolution², so each quotient is below resolution.
+        let (px, py) = (
+            (pixel % u64::from(resolution)) as u32,
+            (pixel / u64::from(resolution)) as u32,
+        );
         for (index, light) in scene.lights.iter().enumerate() {
-            let target = light_point(light, px, py, u64::from(pixel), index as u64, seed);
+            let target = light_point(light, px, py, pixel, index as u64, seed);
             let dir = (target - wide(origin)).as_vec3();
             rays.push(Ray::new(origin, dir.to_array(), 0.0, SHADOW_TMAX));
         }
@@ -184,7 +188,7 @@ pub fn shadow_rays(scene: &Scene, bvh: &BvhView<'_>, resolution: u32, seed: u64)
 /// in the order [`shadow_rays`] emits their rays: record `k` of its output
 /// belongs to pixel `hit_pixels(..)[k / lights]`.
 #[must_use]
-pub fn hit_pixels(scene: &Scene, bvh: &BvhView<'_>, resolution: u32) -> Vec<u32> {
+pub fn hit_pixels(scene: &Scene, bvh: &BvhView<'_>, resolution: u32) -> Vec<u64> {
     shadow_origins(scene, bvh, resolution)
         .into_iter()
         .map(|(pixel, _)| pixel)
@@ -192,19 +196,20 @@ pub fn hit_pixels(scene: &Scene, bvh: &BvhView<'_>, resolution: u32) -> Vec<u32>
 }
 
 /// `(pixel, shadow ray origin)` for every pixel that hits, in row-major order.
-fn shadow_origins(scene: &Scene, bvh: &BvhView<'_>, resolution: u32) -> Vec<(u32, [f32; 3])> {
+/// Pixel numbers are `u64`: `py·N + px` outgrows `u32` from `N = 65536`.
+fn shadow_origins(scene: &Scene, bvh: &BvhView<'_>, resolution: u32) -> Vec<(u64, [f32; 3])> {
     let Some(frame) = Frame::new(scene) else {
         return Vec::new();
     };
     let scale = scene.bounds_diagonal();
     // Rows in parallel, collected in order: deterministic on any thread count.
-    let rows: Vec<Vec<(u32, [f32; 3])>> = (0..resolution)
+    let rows: Vec<Vec<(u64, [f32; 3])>> = (0..resolution)
         .into_par_iter()
         .map(|py| {
             (0..resolution)
                 .filter_map(|px| {
                     let origin = shadow_origin(&frame, bvh, scale, px, py, resolution)?;
-                    Some((py * resolution + px, origin))
+                    Some((u64::from(py) * u64::from(resolution) + u64::from(px), origin))
                 })
                 .collect()
         })

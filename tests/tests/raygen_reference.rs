@@ -140,7 +140,7 @@ fn generated_rays_reproduce_the_reference_ray_sets() {
                 }
                 Light::Quad { .. } => {
                     let pixel = pixels[k / lights];
-                    let (px, py) = (pixel % N, pixel / N);
+                    let (px, py) = ((pixel % u64::from(N)) as u32, (pixel / u64::from(N)) as u32);
                     assert!(ends_in_stratum(ours, light, px, py), "{name} ray {k}: {ours:?}");
                     assert!(
                         ends_in_stratum(theirs, light, px, py),
