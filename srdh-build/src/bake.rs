@@ -64,10 +64,12 @@ impl BakeConfig {
     }
 }
 
-/// The `ordered` method: `sah` with every kernel chosen from `rays`.
+/// The `ordered` method: `sah` with every kernel chosen from `rays`, and
+/// each leaf's most-hit triangles first. The tree stays the SAH's.
 #[must_use]
 pub fn ordered(sah: &Bvh, rays: &[Ray], hits: &AllHits, config: &BakeConfig) -> Bvh {
     let mut bvh = sah.clone();
+    bvh.order_leaves_by_hits(hits);
     choose_kernels(
         &mut bvh,
         rays,

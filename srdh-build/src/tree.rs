@@ -155,8 +155,10 @@ impl Bvh {
     #[must_use]
     pub fn view(&self) -> BvhView<'_> {
         // SAFETY: the arrays are private and were validated in `Bvh::new`;
-        // the only mutation, `set_kernels`, changes kernel bits of inner
-        // nodes, which every value of keeps valid.
+        // the only mutations keep every invariant: `set_kernels` changes the
+        // kernel bits of inner nodes (every value is valid), and
+        // `order_leaves_by_hits` permutes triangles within a leaf (which stay
+        // inside its box).
         unsafe { BvhView::new_unchecked(&self.nodes, &self.triangles, self.depth) }
     }
 
@@ -182,6 +184,34 @@ impl Bvh {
     #[must_use]
     pub fn depth(&self) -> u32 {
         self.depth
+    }
+
+    /// Within every leaf, put the triangles that `hits` records most often
+    /// first (stable otherwise). Only the order inside leaves changes, so the
+    /// tree, its boxes and its answers stay as they are; an any-hit query then
+    /// meets the frequent occluder of a leaf first.
+    pub fn order_leaves_by_hits(&mut self, hits: &crate::allhits::AllHits) {
+        let mut count = vec![0u32; self.source_index.len()];
+        for ray in 0..hits.ray_count() {
+            for &t in hits.hits(ray) {
+                if let Some(c) = count.get_mut(t as usize) {
+                    *c += 1;
+                }
+            }
+        }
+        for node in self.nodes.iter().filter(|n| n.is_leaf()) {
+            let range = node.index as usize..(node.index + node.triangle_count()) as usize;
+            let mut leaf: Vec<(u32, Triangle)> = self.source_index[range.clone()]
+                .iter()
+                .copied()
+                .zip(self.triangles[range.clone()].iter().copied())
+                .collect();
+            leaf.sort_by_key(|&(source, _)| std::cmp::Reverse(count[source as usize]));
+            for (i, (source, triangle)) in range.zip(leaf) {
+                self.source_index[i] = source;
+                self.triangles[i] = triangle;
+            }
+        }
     }
 
     /// Replace every inner node's kernel by `kernel(node_index, node)`.
@@ -218,6 +248,48 @@ fn flatten(node: &BuildNode, slot: usize, nodes: &mut Vec<Node>) {
             );
             flatten(&children[0], pair, nodes);
             flatten(&children[1], pair + 1, nodes);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::allhits::AllHits;
+    use crate::sah::{build_sah, SahConfig};
+    use srdh_core::{occluded, BvhView, Ray, Triangle};
+
+    #[test]
+    fn ordering_leaves_by_hits_keeps_the_tree_and_puts_the_frequent_occluder_first() {
+        // One leaf of four stacked squares' lower halves; rays hit only z = 3.
+        let tris: Vec<Triangle> = (0..4)
+            .map(|k| {
+                let z = k as f32;
+                let x = if k == 3 { 0.0 } else { 10.0 };
+                Triangle::new([x, 0.0, z], [x + 1.0, 0.0, z], [x, 1.0, z])
+            })
+            .collect();
+        let mut bvh = build_sah(
+            &tris,
+            &SahConfig {
+                max_leaf_size: 4,
+                traversal_cost: 100.0,
+                ..SahConfig::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(bvh.nodes().len(), 1, "one leaf");
+        let rays: Vec<Ray> = (0..5)
+            .map(|i| Ray::new([0.1 + 0.1 * i as f32, 0.1, 5.0], [0.0, 0.0, -4.0], 0.0, 1.0))
+            .collect();
+        let hits = AllHits::trace(&bvh, &rays);
+        let before: Vec<bool> = rays.iter().map(|r| occluded(&bvh.view(), r)).collect();
+        bvh.order_leaves_by_hits(&hits);
+        assert_eq!(bvh.source_index()[0], 3, "the most-hit triangle leads its leaf");
+        assert!(BvhView::new(bvh.nodes(), bvh.triangles()).is_ok());
+        let after: Vec<bool> = rays.iter().map(|r| occluded(&bvh.view(), r)).collect();
+        assert_eq!(before, after);
+        for (i, &src) in bvh.source_index().iter().enumerate() {
+            assert_eq!(bvh.triangles()[i], tris[src as usize]);
         }
     }
 }
