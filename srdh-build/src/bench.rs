@@ -14,7 +14,7 @@ use crate::srdh::{KernelSet, SrdhConfig};
 use crate::tree::Bvh;
 use rayon::prelude::*;
 use serde::Serialize;
-use srdh_core::{Kernel, Node, PreparedRay, Ray, TraversalStats, MAX_DEPTH};
+use srdh_core::{occluded_counted_with_order, Kernel, Ray, TraversalStats};
 use std::time::{Duration, Instant};
 
 /// What to run.
@@ -183,38 +183,7 @@ fn coin(ray: u64, node: u64) -> bool {
 /// the child order: the paper's "50/50" baseline, which no stored kernel can
 /// express.
 fn random_order_stats(bvh: &Bvh, ray: &Ray, ray_index: u64) -> (bool, TraversalStats) {
-    let prepared = PreparedRay::new(ray);
-    let mut stats = TraversalStats::default();
-    let nodes: &[Node] = bvh.nodes();
-    if nodes.is_empty() || !prepared.is_traceable() {
-        return (false, stats);
-    }
-    let mut stack = [0u32; MAX_DEPTH];
-    let mut len = 1;
-    while len > 0 {
-        len -= 1;
-        let index = stack[len];
-        let node = &nodes[index as usize];
-        stats.nodes += 1;
-        if !prepared.hits_box(&node.min, &node.max) {
-            continue;
-        }
-        if node.is_leaf() {
-            let first = node.index as usize;
-            for t in &bvh.triangles()[first..first + node.triangle_count() as usize] {
-                stats.triangles += 1;
-                if t.intersect(&prepared).is_some() {
-                    return (true, stats);
-                }
-            }
-        } else {
-            let right_first = u32::from(coin(ray_index, u64::from(index)));
-            stack[len] = node.index + 1 - right_first;
-            stack[len + 1] = node.index + right_first;
-            len += 2;
-        }
-    }
-    (false, stats)
+    occluded_counted_with_order(&bvh.view(), ray, |node, _| coin(ray_index, u64::from(node)))
 }
 
 struct Candidate {

@@ -55,8 +55,39 @@ fn right_first(node: &Node, ray: &PreparedRay) -> u32 {
     ((kernel >> 1) & negative) ^ (kernel & 1)
 }
 
+/// Which child of an inner node is visited first.
+trait ChildOrder {
+    /// 1 when the right child of `node` (at `index`) goes first, else 0.
+    fn first_is_right(&mut self, index: u32, node: &Node, ray: &PreparedRay) -> u32;
+}
+
+/// The order the node's stored kernel says: what blobs are traced with.
+struct KernelOrder;
+
+impl ChildOrder for KernelOrder {
+    #[inline(always)]
+    fn first_is_right(&mut self, _: u32, node: &Node, ray: &PreparedRay) -> u32 {
+        right_first(node, ray)
+    }
+}
+
+/// An order the caller chooses per node.
+struct CallerOrder<F>(F);
+
+impl<F: FnMut(u32, &Node) -> bool> ChildOrder for CallerOrder<F> {
+    #[inline(always)]
+    fn first_is_right(&mut self, index: u32, node: &Node, _: &PreparedRay) -> u32 {
+        u32::from((self.0)(index, node))
+    }
+}
+
 #[inline(always)]
-fn traverse<C: Counter>(bvh: &BvhView<'_>, ray: &PreparedRay, counter: &mut C) -> bool {
+fn traverse<C: Counter>(
+    bvh: &BvhView<'_>,
+    ray: &PreparedRay,
+    counter: &mut C,
+    order: &mut impl ChildOrder,
+) -> bool {
     let nodes = bvh.nodes();
     let triangles = bvh.triangles();
     if nodes.is_empty() || !ray.is_traceable() {
@@ -76,7 +107,7 @@ fn traverse<C: Counter>(bvh: &BvhView<'_>, ray: &PreparedRay, counter: &mut C) -
         if ray.hits_node(node) {
             let count = node.triangle_count();
             if count == 0 {
-                let first_is_right = right_first(node, ray);
+                let first_is_right = order.first_is_right(index, node, ray);
                 // SAFETY: `len < MAX_DEPTH` by the depth bound above, which
                 // `BvhView` proved.
                 unsafe { *stack.get_unchecked_mut(len) = node.index + 1 - first_is_right };
@@ -111,7 +142,7 @@ fn traverse<C: Counter>(bvh: &BvhView<'_>, ray: &PreparedRay, counter: &mut C) -
 #[inline]
 #[must_use]
 pub fn occluded(bvh: &BvhView<'_>, ray: &Ray) -> bool {
-    traverse(bvh, &PreparedRay::new(ray), &mut ())
+    traverse(bvh, &PreparedRay::new(ray), &mut (), &mut KernelOrder)
 }
 
 /// [`occluded`], also returning the nodes visited and triangles tested.
@@ -119,7 +150,28 @@ pub fn occluded(bvh: &BvhView<'_>, ray: &Ray) -> bool {
 #[must_use]
 pub fn occluded_counted(bvh: &BvhView<'_>, ray: &Ray) -> (bool, TraversalStats) {
     let mut stats = TraversalStats::default();
-    let hit = traverse(bvh, &PreparedRay::new(ray), &mut stats);
+    let hit = traverse(bvh, &PreparedRay::new(ray), &mut stats, &mut KernelOrder);
+    (hit, stats)
+}
+
+/// [`occluded_counted`] with the child order chosen by the caller instead of
+/// the nodes' kernels: `right_first(node_index, node)` is asked at every inner
+/// node the ray's segment reaches and says whether its right child goes
+/// first. For baselines no stored kernel can express, such as a fair coin per
+/// ray and node. The answer never depends on the order; the counts do.
+#[must_use]
+pub fn occluded_counted_with_order(
+    bvh: &BvhView<'_>,
+    ray: &Ray,
+    right_first: impl FnMut(u32, &Node) -> bool,
+) -> (bool, TraversalStats) {
+    let mut stats = TraversalStats::default();
+    let hit = traverse(
+        bvh,
+        &PreparedRay::new(ray),
+        &mut stats,
+        &mut CallerOrder(right_first),
+    );
     (hit, stats)
 }
 
