@@ -61,3 +61,15 @@ fn bits(ray: &Ray) -> [u32; 8] {
     let [dx, dy, dz] = ray.dir;
     [ox, oy, oz, ray.tmin, dx, dy, dz, ray.tmax].map(f32::to_bits)
 }
+
+/// The six faces of the unit cube whose corner `i` is `(i & 1, i >> 1 & 1,
+/// i >> 2 & 1)`, each as four corner indices wound outward: the closed mesh
+/// the watertightness seeds and checks are made of.
+pub(crate) const CUBE_FACES: [[u32; 4]; 6] = [
+    [0, 2, 3, 1],
+    [4, 5, 7, 6],
+    [0, 1, 5, 4],
+    [2, 6, 7, 3],
+    [0, 4, 6, 2],
+    [1, 3, 7, 5],
+];

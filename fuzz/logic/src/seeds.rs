@@ -204,14 +204,7 @@ fn bake_seeds() -> Vec<(&'static str, BakeCase)> {
         ]
     };
     let mut cube = Vec::new();
-    for [a, b, cc, d] in [
-        [0, 2, 3, 1],
-        [4, 5, 7, 6],
-        [0, 1, 5, 4],
-        [2, 6, 7, 3],
-        [0, 4, 6, 2],
-        [1, 3, 7, 5],
-    ] {
+    for [a, b, cc, d] in crate::check::CUBE_FACES {
         let (a, b, cc, d) = (c(a), c(b), c(cc), c(d));
         cube.push([a, b, cc].concat().try_into().expect("nine"));
         cube.push([a, cc, d].concat().try_into().expect("nine"));

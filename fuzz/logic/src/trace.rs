@@ -124,15 +124,7 @@ pub fn soup() -> Vec<Triangle> {
         tris.push(Triangle::new(a, c, d));
     };
     let p = |i: u32| [(i & 1) as f32, (i >> 1 & 1) as f32, (i >> 2 & 1) as f32];
-    // Cube faces, by the corners' bit indices.
-    for [a, b, c, d] in [
-        [0, 2, 3, 1],
-        [4, 5, 7, 6],
-        [0, 1, 5, 4],
-        [2, 6, 7, 3],
-        [0, 4, 6, 2],
-        [1, 3, 7, 5],
-    ] {
+    for [a, b, c, d] in crate::check::CUBE_FACES {
         quad(p(a), p(b), p(c), p(d));
     }
     for (x, y) in [(-1.0, -1.0), (0.0, -1.0), (-1.0, 0.0), (0.0, 0.0)] {
