@@ -62,8 +62,9 @@ pub fn closest_hit(bvh: &BvhView<'_>, ray: &Ray) -> Option<Hit> {
                     }
                 }
             } else {
-                // The left child holds the low side of the split axis: it is
-                // nearer unless the ray runs towards negative coordinates.
+                // Nearer child first on the node's kernel axis. On the split
+                // axis, which the SAH trees traced here store, the left child
+                // is the low side; any other axis only costs pruning.
                 let right_first = (prepared.negative_bits() >> node.axis_bits()) & 1;
                 stack[len] = node.index + 1 - right_first;
                 len += 1;

@@ -13,7 +13,7 @@ use crate::allhits::AllHits;
 use crate::srdh::KernelSet;
 use crate::tree::Bvh;
 use rayon::prelude::*;
-use srdh_core::{Kernel, Node, PreparedRay, Ray};
+use srdh_core::{Axis, Kernel, Node, PreparedRay, Ray};
 use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
 
 /// Below this many rays a subtree is solved on one thread.
@@ -110,6 +110,8 @@ struct Solver<'a> {
     rays: &'a [PreparedRay],
     index: HitIndex,
     kernels: Vec<AtomicU8>,
+    /// Each node's kernel axis (index 0..3).
+    axes: Vec<AtomicU8>,
     /// Whether the rays told the kernels apart at the node (not all of them
     /// priced it the same).
     informed: Vec<AtomicBool>,
@@ -122,14 +124,19 @@ impl Solver<'_> {
         Kernel::from_bits(u32::from(self.kernels[node as usize].load(Ordering::Relaxed)))
     }
 
-    fn right_first(&self, kernel: Kernel, node: &Node, ray: u32) -> bool {
-        kernel.right_first((self.rays[ray as usize].negative_bits() >> node.axis_bits()) & 1 != 0)
+    fn axis(&self, node: u32) -> Axis {
+        Axis::from_index(usize::from(self.axes[node as usize].load(Ordering::Relaxed))).unwrap_or(Axis::X)
+    }
+
+    fn right_first(&self, (kernel, axis): (Kernel, Axis), ray: u32) -> bool {
+        kernel.right_first((self.rays[ray as usize].negative_bits() >> axis.index()) & 1 != 0)
     }
 
     /// `C(node, r)` for every ray of `cross` (rays whose segment crosses the
-    /// node's box). With a kernel set, first re-choose the node's kernel to
-    /// minimise the cost summed over the rays that visit it (`visits`, under
-    /// the current kernels), or over all crossing rays when none does.
+    /// node's box). With a kernel set, first re-choose the node's kernel (and
+    /// kernel axis) to minimise the cost summed over the rays that visit it
+    /// (`visits`, under the current kernels), or over all crossing rays when
+    /// none does.
     fn solve(&self, node_index: u32, cross: &[u32], visits: &[bool]) -> Vec<f64> {
         let node = &self.nodes[node_index as usize];
         let cb = self.costs.box_test;
@@ -140,7 +147,7 @@ impl Solver<'_> {
                 .collect();
         }
         let children = [node.index, node.index + 1];
-        let current = self.kernel(node_index);
+        let current = (self.kernel(node_index), self.axis(node_index));
         let hit = |side: usize, r: u32| self.index.hits_subtree(children[side], r);
         // Per child: which of `cross` cross it too, and whether they visit it
         // under the current kernel.
@@ -149,7 +156,7 @@ impl Solver<'_> {
         let mut crosses_child: [Vec<bool>; 2] = [vec![false; cross.len()], vec![false; cross.len()]];
         for (j, &r) in cross.iter().enumerate() {
             let ray = &self.rays[r as usize];
-            let right_first = self.right_first(current, node, r);
+            let right_first = self.right_first(current, r);
             for side in 0..2 {
                 let c = &self.nodes[children[side] as usize];
                 if ray.hits_box(&c.min, &c.max) {
@@ -188,18 +195,18 @@ impl Solver<'_> {
                 }
             }
         }
-        let cost_with = |kernel: Kernel, j: usize, r: u32| {
+        let cost_with = |order: (Kernel, Axis), j: usize, r: u32| {
             let (cl, cr) = (aligned[0][j], aligned[1][j]);
-            cb + if self.right_first(kernel, node, r) {
+            cb + if self.right_first(order, r) {
                 cr + if hit(1, r) { 0.0 } else { cl }
             } else {
                 cl + if hit(0, r) { 0.0 } else { cr }
             }
         };
-        let mut kernel = current;
+        let mut order = current;
         if let Some(set) = self.set {
             let any_visit = visits.iter().any(|&v| v);
-            let total = |k: Kernel| -> f64 {
+            let total = |k: (Kernel, Axis)| -> f64 {
                 cross
                     .iter()
                     .enumerate()
@@ -210,24 +217,25 @@ impl Solver<'_> {
             if !cross.is_empty() {
                 let mut best = total(current);
                 let mut worst = best;
-                for &k in set.kernels() {
-                    let c = total(k);
+                for candidate in set.orders(current.1) {
+                    let c = total(candidate);
                     worst = worst.max(c);
                     if c < best {
                         best = c;
-                        kernel = k;
+                        order = candidate;
                     }
                 }
                 if best < worst {
                     self.informed[node_index as usize].store(true, Ordering::Relaxed);
                 }
-                self.kernels[node_index as usize].store(kernel as u8, Ordering::Relaxed);
+                self.kernels[node_index as usize].store(order.0 as u8, Ordering::Relaxed);
+                self.axes[node_index as usize].store(order.1 as u8, Ordering::Relaxed);
             }
         }
         cross
             .iter()
             .enumerate()
-            .map(|(j, &r)| cost_with(kernel, j, r))
+            .map(|(j, &r)| cost_with(order, j, r))
             .collect()
     }
 }
@@ -248,6 +256,11 @@ fn solver<'a>(
             .iter()
             .map(|n| AtomicU8::new(n.kernel() as u8))
             .collect(),
+        axes: bvh
+            .nodes()
+            .iter()
+            .map(|n| AtomicU8::new(n.axis_bits() as u8))
+            .collect(),
         informed: bvh.nodes().iter().map(|_| AtomicBool::new(false)).collect(),
         set,
         costs,
@@ -266,16 +279,17 @@ fn root_rays(bvh: &Bvh, rays: &[PreparedRay]) -> Vec<u32> {
         .collect()
 }
 
-/// Re-choose every inner node's kernel from `set` to minimise the exact cost
+/// Re-choose every inner node's kernel from `set` (with `KernelSet::All`, the
+/// direction-dependent kernels on any axis) to minimise the exact cost
 /// of `rays` (whose every hit in `bvh` is `hits`), bottom-up: a node's
 /// kernel is chosen knowing its subtrees' costs under their chosen kernels,
 /// weighted by the rays that visit it under the kernels of the previous
 /// pass. `passes` rounds (2 is plenty; each is one sweep).
 ///
 /// Where the rays do not tell the kernels apart (no ray crosses the node, or
-/// every kernel prices it the same), the node takes its parent's kernel: the
-/// best order depends mostly on where the lights are, which neighbouring
-/// nodes share.
+/// every kernel prices it the same), the node takes its parent's kernel and
+/// kernel axis: the best order depends mostly on where the lights are, which
+/// neighbouring nodes share.
 pub fn choose_kernels(
     bvh: &mut Bvh,
     rays: &[Ray],
@@ -289,13 +303,18 @@ pub fn choose_kernels(
     }
     let prepared: Vec<PreparedRay> = rays.par_iter().map(PreparedRay::new).collect();
     for _ in 0..passes {
-        let (mut chosen, informed): (Vec<Kernel>, Vec<bool>) = {
+        let (mut chosen, informed): (Vec<(Kernel, Axis)>, Vec<bool>) = {
             let s = solver(bvh, &prepared, hits, Some(set), costs);
             let cross = root_rays(bvh, &prepared);
             let visits = vec![true; cross.len()];
             s.solve(0, &cross, &visits);
-            (0..bvh.nodes().len())
-                .map(|n| (s.kernel(n as u32), s.informed[n].load(Ordering::Relaxed)))
+            (0..bvh.nodes().len() as u32)
+                .map(|n| {
+                    (
+                        (s.kernel(n), s.axis(n)),
+                        s.informed[n as usize].load(Ordering::Relaxed),
+                    )
+                })
                 .unzip()
         };
         // Parents precede children, so one forward sweep propagates.
@@ -309,7 +328,7 @@ pub fn choose_kernels(
                 }
             }
         }
-        bvh.set_kernels(|i, _| chosen[i]);
+        bvh.set_kernels_on(|i, _| chosen[i]);
     }
 }
 
@@ -427,7 +446,9 @@ mod tests {
         )
         .unwrap();
         // Mixed kernels, so every kernel's formula is exercised.
-        bvh.set_kernels(|i, _| Kernel::ALL[(i * 7 + i / 3) % 4]);
+        // Mixed kernels on mixed kernel axes, most not the split axis.
+        let axes = [Axis::X, Axis::Y, Axis::Z];
+        bvh.set_kernels_on(|i, _| (Kernel::ALL[(i * 7 + i / 3) % 4], axes[(i * 5 + i / 7) % 3]));
         let hits = AllHits::trace(&bvh, &rays);
         let model = model_costs(&bvh, &rays, &hits, Costs::default());
         for (r, ray) in rays.iter().enumerate() {
@@ -453,6 +474,16 @@ mod tests {
         choose_kernels(&mut bvh, &rays, &hits, KernelSet::All, Costs::default(), 2);
         let after = total(&bvh);
         assert!(after <= before, "{after} > {before}");
+        // Any-axis kernels are taken where the rays prefer them.
+        let off_split = {
+            let split = build_sah(&tris, &SahConfig::default()).unwrap();
+            bvh.nodes()
+                .iter()
+                .zip(split.nodes())
+                .filter(|(a, b)| !a.is_leaf() && a.axis_bits() != b.axis_bits())
+                .count()
+        };
+        assert!(off_split > 0, "no node took another kernel axis");
         // And the oracle bounds every kernel assignment from below.
         let oracle: u64 = rays.iter().map(|r| oracle_stats(&bvh, r)).map(|s| s.nodes).sum();
         let nodes: u64 = rays

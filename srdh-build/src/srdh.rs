@@ -31,6 +31,14 @@
 //!   sorted most-hit first, is no more than the best split's. Leaf triangles
 //!   are stored in that order.
 //!
+//! - **Kernel axis:** the build prices front-to-back and back-to-front on the
+//!   split axis, as the paper does; the bottom-up kernel choice that follows
+//!   ([`crate::kernels::choose_kernels`]) may move them to any axis. Pricing
+//!   all three axes here as well was measured: better with perfect
+//!   information (sibenik −23.5% instead of −21.9%) but worse from a 16×16
+//!   pre-render (sibenik −19.6% instead of −20.1%), so the build keeps to the
+//!   split axis.
+//!
 //! Pricing all `bins − 1` splits × kernels on an axis takes one pass over the
 //! node's rays plus `O(bins)`: each ray's contribution is a step function of
 //! the split position, accumulated in difference arrays.
@@ -52,7 +60,10 @@ pub enum KernelSet {
     /// Left-first and right-first: the paper found these enough, and they need
     /// no per-ray work at run time.
     Lr,
-    /// All four kernels, adding front-to-back and back-to-front.
+    /// All four kernels, adding front-to-back and back-to-front. The bottom-up
+    /// kernel choice may have those two read the ray's direction on any of
+    /// the three axes: the same run-time work, and a multi-light scene's rays
+    /// often part by their heading on an axis other than the split's.
     All,
 }
 
@@ -64,6 +75,20 @@ impl KernelSet {
             KernelSet::Lr => &[Kernel::LeftFirst, Kernel::RightFirst],
             KernelSet::All => &Kernel::ALL,
         }
+    }
+
+    /// Every (kernel, kernel axis) the bottom-up choice offers a node whose
+    /// kernel axis is now `axis`: left- and right-first keep it (they do not
+    /// read it), the direction-dependent kernels may take any.
+    pub fn orders(self, axis: Axis) -> impl Iterator<Item = (Kernel, Axis)> {
+        const AXES: [Axis; 3] = [Axis::X, Axis::Y, Axis::Z];
+        self.kernels().iter().flat_map(move |&kernel| {
+            let axes = match kernel {
+                Kernel::FrontToBack | Kernel::BackToFront => &AXES[..],
+                Kernel::LeftFirst | Kernel::RightFirst => &AXES[axis.index()..=axis.index()],
+            };
+            axes.iter().map(move |&a| (kernel, a))
+        })
     }
 }
 

@@ -86,7 +86,8 @@ pub enum BuildNode {
     Inner {
         /// Union of the children's bounds.
         bounds: Aabb,
-        /// The split axis.
+        /// The kernel axis: the split axis, unless the build priced the
+        /// direction-dependent kernels on another.
         axis: Axis,
         /// The traversal kernel.
         kernel: Kernel,
@@ -210,6 +211,17 @@ impl Bvh {
             for (i, (source, triangle)) in range.zip(leaf) {
                 self.source_index[i] = source;
                 self.triangles[i] = triangle;
+            }
+        }
+    }
+
+    /// Replace every inner node's kernel and kernel axis by
+    /// `order(node_index, node)`.
+    pub fn set_kernels_on(&mut self, mut order: impl FnMut(usize, &Node) -> (Kernel, Axis)) {
+        for (i, node) in self.nodes.iter_mut().enumerate() {
+            if !node.is_leaf() {
+                let (kernel, axis) = order(i, node);
+                *node = node.with_kernel_on(kernel, axis);
             }
         }
     }

@@ -12,8 +12,11 @@ pub const MAX_LEAF_TRIANGLES: u32 = u32::MAX >> COUNT_SHIFT;
 ///
 /// The SRDH paper's kernel `κ(r)` is the probability of visiting the left child
 /// first; every kernel here is deterministic, so `κ(r)` is 0 or 1 for each ray.
-/// The left child always holds the primitives on the low side of the node's
-/// split [`Axis`].
+/// The two direction-dependent kernels read the sign of the ray's direction on
+/// the node's *kernel axis* (the [`Axis`] in [`Node::meta`]). Builds store the
+/// split axis there, where the left child holds the low side, so
+/// front-to-back means nearer child first; a kernel choice may store another
+/// axis, on which the same rule orders the children by where the ray heads.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 #[repr(u8)]
 pub enum Kernel {
@@ -21,11 +24,11 @@ pub enum Kernel {
     LeftFirst = 0b00,
     /// `κ(r) = 0`: right child first.
     RightFirst = 0b01,
-    /// The child nearer the ray origin first: left first when the ray's
-    /// direction on the split axis is positive (sign bit clear).
+    /// Left first when the ray's direction on the kernel axis is positive
+    /// (sign bit clear): on the split axis, the child nearer the ray origin.
     FrontToBack = 0b10,
-    /// The child farther from the ray origin first: right first when the ray's
-    /// direction on the split axis is positive (sign bit clear).
+    /// Right first when the ray's direction on the kernel axis is positive
+    /// (sign bit clear): on the split axis, the child farther from the origin.
     BackToFront = 0b11,
 }
 
@@ -51,7 +54,7 @@ impl Kernel {
     }
 
     /// Whether this kernel visits the right child first for a ray whose
-    /// direction on the node's split axis has sign bit `negative`.
+    /// direction on the node's kernel axis has sign bit `negative`.
     ///
     /// Bit 1 of the kernel says "depends on the direction", bit 0 says
     /// "invert": `right_first = (bit1 & negative) ^ bit0`.
@@ -80,7 +83,7 @@ impl fmt::Display for Kernel {
     }
 }
 
-/// A coordinate axis: the split axis of an inner node.
+/// A coordinate axis: the kernel axis of an inner node.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 #[repr(u8)]
 pub enum Axis {
@@ -133,9 +136,11 @@ impl Axis {
 ///
 /// - Leaf: `count >= 1`, axis and kernel bits are zero. Example: a leaf of 3
 ///   triangles has `meta = 0b0011_00_00`.
-/// - Inner: `count == 0`; axis is 0 (x), 1 (y) or 2 (z), never 3; kernel is a
+/// - Inner: `count == 0`; axis is 0 (x), 1 (y) or 2 (z), never 3: the kernel
+///   axis, whose ray-direction sign front-to-back and back-to-front read (the
+///   split axis unless a kernel choice picked another); kernel is a
 ///   [`Kernel`] (`00` left-first, `01` right-first, `10` front-to-back, `11`
-///   back-to-front). Example: split on z, back-to-front: `meta = 0b0000_10_11`.
+///   back-to-front). Example: back-to-front on z: `meta = 0b0000_10_11`.
 ///
 /// The tree is stored in *pair preorder*: the root is node 0, the two children
 /// of an inner node are adjacent, and pairs are allocated in preorder (the left
@@ -151,7 +156,7 @@ pub struct Node {
     pub index: u32,
     /// Upper corner of the node's bounding box.
     pub max: [f32; 3],
-    /// Triangle count (leaf), split axis and kernel (inner): see the type docs.
+    /// Triangle count (leaf), kernel axis and kernel (inner): see the type docs.
     pub meta: u32,
 }
 
@@ -204,7 +209,7 @@ impl Node {
         (self.meta >> 2) & 0b11
     }
 
-    /// The split axis of an inner node (`None` for the invalid value 3).
+    /// The kernel axis of an inner node (`None` for the invalid value 3).
     #[inline]
     #[must_use]
     pub const fn axis(&self) -> Option<Axis> {
@@ -228,6 +233,20 @@ impl Node {
         }
         Node {
             meta: (self.meta & !0b11) | kernel as u32,
+            ..self
+        }
+    }
+
+    /// This node with its kernel and kernel axis replaced (inner nodes only;
+    /// a leaf is returned unchanged).
+    #[inline]
+    #[must_use]
+    pub const fn with_kernel_on(self, kernel: Kernel, axis: Axis) -> Node {
+        if self.is_leaf() {
+            return self;
+        }
+        Node {
+            meta: (self.meta & !0b1111) | ((axis as u32) << 2) | kernel as u32,
             ..self
         }
     }
@@ -268,6 +287,11 @@ mod tests {
         assert_eq!(inner.kernel(), Kernel::BackToFront);
         assert_eq!(inner.with_kernel(Kernel::LeftFirst).meta, 0b0000_10_00);
         assert_eq!(leaf.with_kernel(Kernel::RightFirst), leaf);
+        assert_eq!(
+            inner.with_kernel_on(Kernel::FrontToBack, Axis::Y).meta,
+            0b0000_01_10
+        );
+        assert_eq!(leaf.with_kernel_on(Kernel::FrontToBack, Axis::Y), leaf);
     }
 
     #[test]
