@@ -86,8 +86,7 @@ pub enum BuildNode {
     Inner {
         /// Union of the children's bounds.
         bounds: Aabb,
-        /// The kernel axis: the split axis, unless the build priced the
-        /// direction-dependent kernels on another.
+        /// The split axis, stored as the node's kernel axis.
         axis: Axis,
         /// The traversal kernel.
         kernel: Kernel,
