@@ -287,9 +287,14 @@ fn root_rays(bvh: &Bvh, rays: &[PreparedRay]) -> Vec<u32> {
 /// pass. `passes` rounds (2 is plenty; each is one sweep).
 ///
 /// Where the rays do not tell the kernels apart (no ray crosses the node, or
-/// every kernel prices it the same), the node takes its parent's kernel and
-/// kernel axis: the best order depends mostly on where the lights are, which
-/// neighbouring nodes share.
+/// every kernel prices it the same), the node visits the child nearer the ray
+/// origin first (front-to-back on its kernel axis) when the set has that
+/// kernel: a shadow ray's occluder lies near its origin more often than not
+/// (the surface shadowing itself). Measured against taking the parent's
+/// kernel, with `srdh bench`: ordered bunny −0.5% instead of +0.5%, armadillo
+/// −1.0% instead of +0.3%; srdh-all crytek_sponza −54.4% instead of −54.0%,
+/// conference −19.9% instead of −19.6%; no scene worse by more than 0.1
+/// point. With `lr` the node takes its parent's kernel.
 pub fn choose_kernels(
     bvh: &mut Bvh,
     rays: &[Ray],
@@ -317,13 +322,21 @@ pub fn choose_kernels(
                 })
                 .unzip()
         };
+        let nearer_first = set.kernels().contains(&Kernel::FrontToBack);
+        if nearer_first && !informed[0] {
+            chosen[0].0 = Kernel::FrontToBack;
+        }
         // Parents precede children, so one forward sweep propagates.
         for i in 0..bvh.nodes().len() {
             let node = bvh.nodes()[i];
             if !node.is_leaf() {
                 for child in [node.index as usize, node.index as usize + 1] {
                     if !informed[child] {
-                        chosen[child] = chosen[i];
+                        chosen[child] = if nearer_first {
+                            (Kernel::FrontToBack, chosen[child].1)
+                        } else {
+                            chosen[i]
+                        };
                     }
                 }
             }
@@ -455,6 +468,31 @@ mod tests {
             let (_, stats) = occluded_counted(&bvh.view(), ray);
             assert_eq!(model[r], (stats.nodes + stats.triangles) as f64, "ray {r}");
         }
+    }
+
+    #[test]
+    fn nodes_no_ray_tells_apart_visit_the_nearer_child_first() {
+        let (tris, rays) = scene(5, 500, 0);
+        let sah = build_sah(&tris, &SahConfig::default()).unwrap();
+        let hits = AllHits::trace(&sah, &rays);
+        let inner = |bvh: &Bvh| {
+            bvh.nodes()
+                .iter()
+                .filter(|n| !n.is_leaf())
+                .copied()
+                .collect::<Vec<_>>()
+        };
+        let mut all = sah.clone();
+        choose_kernels(&mut all, &rays, &hits, KernelSet::All, Costs::default(), 2);
+        for (chosen, built) in inner(&all).iter().zip(inner(&sah)) {
+            assert_eq!(chosen.kernel(), Kernel::FrontToBack);
+            assert_eq!(chosen.axis_bits(), built.axis_bits(), "the split axis is kept");
+        }
+        // Without front-to-back in the set, they keep the root's kernel.
+        let mut lr = sah.clone();
+        lr.set_kernels(|_, _| Kernel::RightFirst);
+        choose_kernels(&mut lr, &rays, &hits, KernelSet::Lr, Costs::default(), 2);
+        assert!(inner(&lr).iter().all(|n| n.kernel() == Kernel::RightFirst));
     }
 
     #[test]

@@ -25,7 +25,8 @@
 //!   pseudo-rays, which cross the node, hit nothing, and cross a child with
 //!   probability proportional to its surface area, is added to every price, so
 //!   a node with few rays leans on the SAH. A node no ray reaches gets a plain
-//!   SAH subtree whose kernels are inherited from the parent.
+//!   SAH subtree whose kernels are inherited from the parent (the kernel
+//!   choice afterwards makes them front-to-back with the `all` set).
 //! - **Leaves:** a node becomes a leaf when it fits (`max_leaf_size`) and the
 //!   leaf's price, the triangle tests its rays would make with its triangles
 //!   sorted most-hit first, is no more than the best split's. Leaf triangles
