@@ -177,6 +177,23 @@ pub enum SceneError {
         /// tobj's error.
         source: tobj::LoadError,
     },
+    /// A face refers to a texture coordinate or normal (or position) by an
+    /// index no file can satisfy: 0, a relative index reaching before the
+    /// first element, or one past 2³²−1. Checked before tobj sees the line,
+    /// whose index arithmetic would overflow on such values.
+    #[error("{}: line {line}: face index {index} refers to no {kind} ({defined} defined so far)", path.display())]
+    ObjIndex {
+        /// The OBJ file.
+        path: PathBuf,
+        /// The face's line.
+        line: usize,
+        /// The index as written.
+        index: i64,
+        /// `position`, `texture coordinate` or `normal`.
+        kind: &'static str,
+        /// How many of that kind the file had defined before the line.
+        defined: usize,
+    },
     /// The mesh has no triangles (faces of fewer than three vertices are not
     /// surfaces and do not count).
     #[error("{}: the mesh has no triangles", path.display())]
@@ -430,62 +447,119 @@ impl SceneDescription {
     }
 }
 
-/// Counts the lines a `BufRead` has handed out, so that tobj's errors, which
-/// carry no position, can be given one.
-struct LineCounting<R> {
+/// Hands an OBJ file to tobj one line at a time, counting lines (tobj's
+/// errors carry no position) and checking each face's indices first: tobj
+/// computes `index·3 + 2` for normals and texture coordinates without a
+/// checked multiply, so a face index near `usize::MAX` (a relative index
+/// reaching before the first element wraps there) would overflow inside it.
+/// On a bad index the guard ends the input, so tobj sees nothing after it.
+struct ObjLines<R> {
     inner: R,
-    newlines: usize,
-    ends_line: bool,
+    line: Vec<u8>,
+    /// How much of `line` tobj has consumed.
+    consumed: usize,
+    /// Lines handed out so far.
+    lines: usize,
+    /// Positions, texture coordinates and normals defined so far.
+    defined: [usize; 3],
+    bad_index: Option<BadIndex>,
 }
 
-impl<R> LineCounting<R> {
+/// A face index [`ObjLines`] refused.
+struct BadIndex {
+    line: usize,
+    index: i64,
+    kind: usize,
+    defined: usize,
+}
+
+/// The OBJ element kinds a face vertex `v/vt/vn` refers to, in that order.
+const OBJ_INDEX_KINDS: [&str; 3] = ["position", "texture coordinate", "normal"];
+
+impl<R: BufRead> ObjLines<R> {
     fn new(inner: R) -> Self {
-        LineCounting {
+        ObjLines {
             inner,
-            newlines: 0,
-            ends_line: true,
+            line: Vec::new(),
+            consumed: 0,
+            lines: 0,
+            defined: [0; 3],
+            bad_index: None,
         }
     }
 
-    /// Tally `consumed` (fields passed apart so `inner` may stay borrowed).
-    fn count(newlines: &mut usize, ends_line: &mut bool, consumed: &[u8]) {
-        if let Some(&last) = consumed.last() {
-            *newlines += consumed.iter().filter(|&&b| b == b'\n').count();
-            *ends_line = last == b'\n';
-        }
-    }
-
-    /// The line the consumer last read (tobj reads a line, then parses it).
+    /// The line tobj last read (it reads a line, then parses it).
     fn current_line(&self) -> usize {
-        if self.ends_line {
-            self.newlines.max(1)
-        } else {
-            self.newlines + 1
+        self.lines.max(1)
+    }
+
+    /// Tally element definitions and check face indices on one line, split
+    /// into words as tobj splits it.
+    fn check(&mut self) {
+        let Ok(text) = std::str::from_utf8(&self.line) else {
+            return; // tobj reports a line that is not UTF-8
+        };
+        let mut words = text.split_whitespace();
+        match words.next() {
+            Some("v") => self.defined[0] += 1,
+            Some("vt") => self.defined[1] += 1,
+            Some("vn") => self.defined[2] += 1,
+            Some("f" | "l") => {
+                for vertex in words {
+                    for (kind, part) in vertex.split('/').enumerate().take(3) {
+                        // What does not parse, tobj rejects itself.
+                        let Ok(index) = part.parse::<i64>() else { continue };
+                        let defined = self.defined[kind];
+                        let fits = match index {
+                            0 => false,
+                            i if i < 0 => i.unsigned_abs() <= defined as u64,
+                            i => i <= i64::from(u32::MAX),
+                        };
+                        if !fits {
+                            self.bad_index = Some(BadIndex {
+                                line: self.lines,
+                                index,
+                                kind,
+                                defined,
+                            });
+                            return;
+                        }
+                    }
+                }
+            }
+            _ => {}
         }
     }
 }
 
-impl<R: BufRead> Read for LineCounting<R> {
+impl<R: BufRead> Read for ObjLines<R> {
     fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
-        let n = self.inner.read(buf)?;
-        Self::count(&mut self.newlines, &mut self.ends_line, &buf[..n]);
+        let available = self.fill_buf()?;
+        let n = available.len().min(buf.len());
+        buf[..n].copy_from_slice(&available[..n]);
+        self.consume(n);
         Ok(n)
     }
 }
 
-impl<R: BufRead> BufRead for LineCounting<R> {
+impl<R: BufRead> BufRead for ObjLines<R> {
     fn fill_buf(&mut self) -> io::Result<&[u8]> {
-        self.inner.fill_buf()
+        if self.consumed == self.line.len() && self.bad_index.is_none() {
+            self.line.clear();
+            self.consumed = 0;
+            if self.inner.read_until(b'\n', &mut self.line)? > 0 {
+                self.lines += 1;
+                self.check();
+                if self.bad_index.is_some() {
+                    self.line.clear();
+                }
+            }
+        }
+        Ok(&self.line[self.consumed..])
     }
 
     fn consume(&mut self, amount: usize) {
-        // Whatever is consumed was handed out by `fill_buf`, so it is still
-        // buffered and this does not read.
-        if let Ok(buffered) = self.inner.fill_buf() {
-            let consumed = &buffered[..amount.min(buffered.len())];
-            Self::count(&mut self.newlines, &mut self.ends_line, consumed);
-        }
-        self.inner.consume(amount);
+        self.consumed = (self.consumed + amount).min(self.line.len());
     }
 }
 
@@ -499,9 +573,10 @@ impl<R: BufRead> BufRead for LineCounting<R> {
 ///
 /// # Errors
 /// [`SceneError::Obj`] with the line tobj stopped at,
+/// [`SceneError::ObjIndex`] for a face index no file can satisfy,
 /// [`SceneError::EmptyMesh`], [`SceneError::NonFiniteVertex`].
 pub fn parse_obj(reader: impl BufRead, path: &Path) -> Result<Vec<Triangle>, SceneError> {
-    let mut reader = LineCounting::new(reader);
+    let mut reader = ObjLines::new(reader);
     let options = tobj::LoadOptions {
         triangulate: true,
         ignore_points: true,
@@ -510,6 +585,15 @@ pub fn parse_obj(reader: impl BufRead, path: &Path) -> Result<Vec<Triangle>, Sce
     };
     // Materials play no part in shadow rays; never open the `.mtl`.
     let loaded = tobj::load_obj_buf(&mut reader, &options, |_| Ok(Default::default()));
+    if let Some(bad) = reader.bad_index {
+        return Err(SceneError::ObjIndex {
+            path: path.to_owned(),
+            line: bad.line,
+            index: bad.index,
+            kind: OBJ_INDEX_KINDS[bad.kind],
+            defined: bad.defined,
+        });
+    }
     let models = match loaded {
         Ok((models, _materials)) => models,
         Err(source) => {
@@ -905,7 +989,18 @@ f -3 -2 -1
             ),
             "{err:?}"
         );
-        assert!(matches!(obj("v 0 0 0\nf 0 0 0\n"), SceneError::Obj { .. }));
+        let err = obj("v 0 0 0\nf 0 0 0\n");
+        assert!(
+            matches!(
+                err,
+                SceneError::ObjIndex {
+                    line: 2,
+                    index: 0,
+                    ..
+                }
+            ),
+            "{err:?}"
+        );
         let err = obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nv inf 0 0\nf 1 2 3\nf 1 2 4\n");
         assert!(
             matches!(err, SceneError::NonFiniteVertex { triangle: 1, .. }),
@@ -923,6 +1018,43 @@ f -3 -2 -1
             ),
             "{err:?}"
         );
+    }
+
+    #[test]
+    fn face_indices_tobj_would_overflow_on_are_errors_naming_the_line() {
+        let obj = |text: &str| parse_obj(text.as_bytes(), Path::new("m.obj"));
+        let head = "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nvt 0 0\n";
+        // Relative indices that stay in range are fine.
+        assert_eq!(
+            obj(&format!("{head}f -3/-1/-1 -2/-1/-1 -1/-1/-1\n"))
+                .unwrap()
+                .len(),
+            1
+        );
+        // The fuzzer's find: a relative normal index before the first normal.
+        let err = obj(&format!("{head}f -3//1 -2//-11 -1//1\n")).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "m.obj: line 6: face index -11 refers to no normal (1 defined so far)"
+        );
+        for face in [
+            "f 1/-2 2/1 3/1",
+            "f 1//9223372036854775807 2//1 3//1",
+            "f 1/4294967296 2/1 3/1",
+            "f -4 -3 -2",
+        ] {
+            let err = obj(&format!("{head}{face}\n")).unwrap_err();
+            assert!(
+                matches!(err, SceneError::ObjIndex { line: 6, .. }),
+                "{face}: {err:?}"
+            );
+        }
+        // A vertex without a position index is tobj's own (checked) error.
+        let err = obj(&format!("{head}f //1 2//1 3//1\n")).unwrap_err();
+        assert!(matches!(err, SceneError::Obj { .. }), "{err:?}");
+        // Nothing after the bad line reaches tobj.
+        let err = obj(&format!("{head}f 1//-5 2//1 3//1\nv oops\n")).unwrap_err();
+        assert!(matches!(err, SceneError::ObjIndex { .. }), "{err:?}");
     }
 
     #[test]
