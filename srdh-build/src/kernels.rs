@@ -458,8 +458,8 @@ mod tests {
             },
         )
         .unwrap();
-        // Mixed kernels, so every kernel's formula is exercised.
-        // Mixed kernels on mixed kernel axes, most not the split axis.
+        // Mixed kernels on mixed kernel axes (most not the split axis), so
+        // every kernel's formula is exercised.
         let axes = [Axis::X, Axis::Y, Axis::Z];
         bvh.set_kernels_on(|i, _| (Kernel::ALL[(i * 7 + i / 3) % 4], axes[(i * 5 + i / 7) % 3]));
         let hits = AllHits::trace(&bvh, &rays);
