@@ -21,6 +21,17 @@
 //!   wherever it goes, which ignores spatial locality and builds worse trees.
 //! - **Rays that hit nothing** still count: they price the partition by which
 //!   child boxes they cross, a ray-sampled SAH.
+//! - **Rays that hit inside a child** pay `|X|^0.9` for it (`hit_exponent`),
+//!   not `|X|`: an any-hit ray stops at its hit instead of testing the whole
+//!   child, so the paper's `|X|` overprices the children that hold
+//!   occluders. Measured as srdh-all's cost against the best fixed SAH order,
+//!   averaged over 14×14, 16×16 and 18×18 training sets, exponent 1 → 0.9:
+//!   sponza −42.6% → −51.6%, crytek_sponza −53.2% → −56.5%, cornell_box
+//!   −10.8% → −13.6%, sibenik −19.5% → −20.7%, the embedded demo −22.3% →
+//!   −24.9%, bunny −5.6% → −5.5%, conference −19.5% → −18.1%, armadillo −5.6%
+//!   → −4.2%. 0.75, 0.5 and a logarithmic price gain more on sponza, sibenik,
+//!   conference and the demo (up to −30.6%) but lose crytek_sponza (−50.6%
+//!   at 0.5) and armadillo (−1.6%).
 //! - **Nodes few or no rays reach:** an SAH prior of `sah_weight`
 //!   pseudo-rays, which cross the node, hit nothing, and cross a child with
 //!   probability proportional to its surface area, is added to every price, so
@@ -99,7 +110,7 @@ pub enum CostModel {
     /// The paper's formula verbatim: every visiting ray charges `|X|`.
     Literal,
     /// A visiting ray pays a box test for the child, and `|X|` only when it
-    /// crosses the child's box.
+    /// crosses the child's box (`|X|^hit_exponent` when it also hits inside).
     Gated,
 }
 
@@ -115,6 +126,10 @@ pub struct SrdhConfig {
     pub cost_model: CostModel,
     /// Pseudo-rays of SAH prior added at every node.
     pub sah_weight: f64,
+    /// With [`CostModel::Gated`], a ray that crosses a candidate child's box
+    /// and hits one of its `n` triangles pays `n^hit_exponent` (0 < p ≤ 1)
+    /// instead of `n`: it stops at its hit. 1 is the paper's price.
+    pub hit_exponent: f64,
     /// When a node that fits in a leaf becomes one.
     pub leaf_rule: LeafRule,
 }
@@ -136,6 +151,7 @@ impl Default for SrdhConfig {
             kernels: KernelSet::All,
             cost_model: CostModel::Gated,
             sah_weight: 4.0,
+            hit_exponent: 0.9,
             leaf_rule: LeafRule::Sah,
         }
     }
@@ -190,6 +206,12 @@ pub fn build_srdh(
             config.sah_weight
         )));
     }
+    if !(config.hit_exponent > 0.0 && config.hit_exponent <= 1.0) {
+        return Err(BuildError::InvalidConfig(format!(
+            "hit_exponent is {}, must be in (0, 1]",
+            config.hit_exponent
+        )));
+    }
     let mut prims = sah::prepare(triangles, &config.sah)?;
     let ctx = Context {
         config,
@@ -232,6 +254,10 @@ struct Steps {
     b: Vec<f64>,
     c: Vec<f64>,
     d: Vec<f64>,
+    /// Of `b`, the rays that hit a triangle of the left child.
+    e: Vec<f64>,
+    /// Of `d`, the rays that hit a triangle of the right child.
+    f: Vec<f64>,
 }
 
 impl Steps {
@@ -241,7 +267,9 @@ impl Steps {
             a: z.clone(),
             b: z.clone(),
             c: z.clone(),
-            d: z,
+            d: z.clone(),
+            e: z.clone(),
+            f: z,
         }
     }
 
@@ -255,7 +283,14 @@ impl Steps {
     }
 
     fn integrate(&mut self) {
-        for v in [&mut self.a, &mut self.b, &mut self.c, &mut self.d] {
+        for v in [
+            &mut self.a,
+            &mut self.b,
+            &mut self.c,
+            &mut self.d,
+            &mut self.e,
+            &mut self.f,
+        ] {
             let mut acc = 0.0;
             for x in v.iter_mut() {
                 acc += *x;
@@ -271,6 +306,8 @@ impl Steps {
             b: add(&self.b, &other.b),
             c: add(&self.c, &other.c),
             d: add(&self.d, &other.d),
+            e: add(&self.e, &other.e),
+            f: add(&self.f, &other.f),
         }
     }
 }
@@ -359,14 +396,28 @@ fn price_splits(
             Steps::add(&mut lf.b, f.first_left_cross, splits);
             Steps::add(&mut lf.c, 0, f.lowest_hit_bin);
             Steps::add(&mut lf.d, 0, f.lowest_hit_bin.min(f.right_cross_end));
-            // Right first: the mirror image. The right child (bins above i)
-            // holds a hit while i is below the highest hit bin, so the left
-            // child is visited from that bin on.
-            let left_visited_from = f.highest_hit_end.saturating_sub(1);
+            // The right child (bins above i) holds a hit while i is below the
+            // highest hit bin; the left one from the lowest hit bin on.
+            let right_holds_hit_below = f.highest_hit_end.saturating_sub(1);
+            Steps::add(&mut lf.e, f.first_left_cross.max(f.lowest_hit_bin), splits);
+            Steps::add(
+                &mut lf.f,
+                0,
+                f.lowest_hit_bin.min(f.right_cross_end).min(right_holds_hit_below),
+            );
+            // Right first: the mirror image; the left child is visited once
+            // the right one holds no hit.
+            let left_visited_from = right_holds_hit_below;
             Steps::add(&mut rf.c, 0, splits);
             Steps::add(&mut rf.d, 0, f.right_cross_end);
             Steps::add(&mut rf.a, left_visited_from, splits);
             Steps::add(&mut rf.b, left_visited_from.max(f.first_left_cross), splits);
+            Steps::add(&mut rf.f, 0, f.right_cross_end.min(right_holds_hit_below));
+            Steps::add(
+                &mut rf.e,
+                left_visited_from.max(f.first_left_cross).max(f.lowest_hit_bin),
+                splits,
+            );
         }
         for group in &mut steps {
             for s in group {
@@ -374,6 +425,13 @@ fn price_splits(
             }
         }
         let [[lf_pos, lf_neg], [rf_pos, rf_neg]] = &steps;
+        // What a ray that hits inside each candidate child pays for it.
+        let hit_price: Vec<(f64, f64)> = (0..splits)
+            .map(|i| {
+                let (nl, nr) = (f64::from(left_count[i]), f64::from(total - left_count[i]));
+                (nl.powf(config.hit_exponent), nr.powf(config.hit_exponent))
+            })
+            .collect();
         for &kernel in config.kernels.kernels() {
             let s = match kernel {
                 Kernel::LeftFirst => lf_pos.sum(lf_neg),
@@ -387,7 +445,14 @@ fn price_splits(
                     continue;
                 }
                 let rays_cost = match config.cost_model {
-                    CostModel::Gated => cb * (s.a[i] + s.c[i]) + cp * (nl * s.b[i] + nr * s.d[i]),
+                    CostModel::Gated => {
+                        let (hl, hr) = hit_price[i];
+                        cb * (s.a[i] + s.c[i])
+                            + cp * (nl * (s.b[i] - s.e[i])
+                                + hl * s.e[i]
+                                + nr * (s.d[i] - s.f[i])
+                                + hr * s.f[i])
+                    }
                     CostModel::Literal => cp * (nl * s.a[i] + nr * s.c[i]),
                 };
                 let sah_cost = 2.0 * cb

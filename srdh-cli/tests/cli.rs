@@ -328,6 +328,12 @@ fn bad_options_and_outputs_are_one_line_errors() {
         args!["bake", scene, "-o", x, "--sah-weight", "nan"],
         &["sah_weight is NaN"],
     );
+    for p in ["0", "1.5", "nan"] {
+        fails(
+            args!["bake", scene, "-o", x, "--hit-exponent", p],
+            &["hit_exponent is", "must be in (0, 1]"],
+        );
+    }
     fails(args!["bake", scene], &["--output"]);
     fails(args!["bake", "-o", x], &["<SCENE|--procedural"]);
     fails(

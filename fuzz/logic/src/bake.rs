@@ -280,6 +280,7 @@ impl BakeCase {
                 CostModel::Gated
             },
             sah_weight: pick(&WEIGHTS, self.sah_weight),
+            hit_exponent: SrdhConfig::default().hit_exponent,
             leaf_rule: if self.flags & flags::RAY_LEAVES != 0 {
                 LeafRule::Rays
             } else {

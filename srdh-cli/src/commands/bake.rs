@@ -58,6 +58,10 @@ pub struct BuildArgs {
     /// How the SRDH build prices a candidate child.
     #[arg(long, value_enum, default_value_t = CostModelArg::Gated)]
     pub cost_model: CostModelArg,
+    /// With the gated model, a ray that hits inside a candidate child of n
+    /// triangles pays n^P instead of n (0 < P <= 1; 1 is the paper's price).
+    #[arg(long, value_name = "P", default_value_t = SrdhConfig::default().hit_exponent)]
+    pub hit_exponent: f64,
     /// The SRDH build's leaf criterion.
     #[arg(long, value_enum, default_value_t = LeafRuleArg::Sah)]
     pub leaf_rule: LeafRuleArg,
@@ -91,6 +95,7 @@ impl BuildArgs {
             },
             kernels,
             sah_weight: self.sah_weight,
+            hit_exponent: self.hit_exponent,
             cost_model: match self.cost_model {
                 CostModelArg::Gated => CostModel::Gated,
                 CostModelArg::Literal => CostModel::Literal,
