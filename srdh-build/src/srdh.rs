@@ -42,7 +42,6 @@
 //!   leaf's price, the triangle tests its rays would make with its triangles
 //!   sorted most-hit first, is no more than the best split's. Leaf triangles
 //!   are stored in that order.
-//!
 //! - **Kernel axis:** the build prices front-to-back and back-to-front on the
 //!   split axis, as the paper does; the bottom-up kernel choice that follows
 //!   ([`crate::kernels::choose_kernels`]) may move them to any axis. Pricing
@@ -446,6 +445,8 @@ fn price_splits(
                 }
                 let rays_cost = match config.cost_model {
                     CostModel::Gated => {
+                        // The hitting rays are a subset of the crossing ones.
+                        debug_assert!(s.e[i] <= s.b[i] && s.f[i] <= s.d[i], "split {i}");
                         let (hl, hr) = hit_price[i];
                         cb * (s.a[i] + s.c[i])
                             + cp * (nl * (s.b[i] - s.e[i])
