@@ -102,6 +102,7 @@ pub fn closest_hit_brute_force(triangles: &[srdh_core::Triangle], ray: &Ray) -> 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::tree::Aabb;
     use srdh_core::{Axis, Kernel, Node, Triangle};
 
     /// A small deterministic generator for test geometry.
@@ -121,15 +122,8 @@ mod tests {
     /// enough to exercise the traversal without depending on a real builder.
     fn median_tree(tris: &mut [Triangle]) -> Vec<Node> {
         fn bounds(tris: &[Triangle]) -> ([f32; 3], [f32; 3]) {
-            let mut min = [f32::INFINITY; 3];
-            let mut max = [f32::NEG_INFINITY; 3];
-            for t in tris {
-                for a in 0..3 {
-                    min[a] = min[a].min(t.min()[a]);
-                    max[a] = max[a].max(t.max()[a]);
-                }
-            }
-            (min, max)
+            let b = tris.iter().map(Aabb::of_triangle).fold(Aabb::EMPTY, Aabb::union);
+            (b.min.to_array(), b.max.to_array())
         }
         // Build node `at` over `tris[first..first + len]`; children pairs are
         // appended in preorder.

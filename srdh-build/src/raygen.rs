@@ -242,6 +242,7 @@ fn shadow_origin(frame: &Frame, bvh: &BvhView<'_>, scale: f64, px: u32, py: u32,
 mod tests {
     use super::*;
     use crate::scene::Camera;
+    use crate::tree::Aabb;
     use srdh_core::Node;
 
     /// A floor square at y = 0 and a smaller square at y = 1 over part of it,
@@ -277,15 +278,16 @@ mod tests {
     }
 
     fn one_leaf(triangles: &[Triangle]) -> Vec<Node> {
-        let mut min = [f32::INFINITY; 3];
-        let mut max = [f32::NEG_INFINITY; 3];
-        for t in triangles {
-            for a in 0..3 {
-                min[a] = min[a].min(t.min()[a]);
-                max[a] = max[a].max(t.max()[a]);
-            }
-        }
-        vec![Node::leaf(min, max, 0, triangles.len() as u32)]
+        let b = triangles
+            .iter()
+            .map(Aabb::of_triangle)
+            .fold(Aabb::EMPTY, Aabb::union);
+        vec![Node::leaf(
+            b.min.to_array(),
+            b.max.to_array(),
+            0,
+            triangles.len() as u32,
+        )]
     }
 
     #[test]
