@@ -1,6 +1,7 @@
 //! Any-hit throughput of the baked trees, side by side: the embedded demo
 //! scene baked by each method, traced on the shadow rays of a 128×128
-//! render, one thread. `cargo bench -p srdh-build --bench trace`.
+//! render, one thread; and the validation a mapped blob gets before its
+//! first ray. `cargo bench -p srdh-build --bench trace`.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use srdh_build::bake::{bake, BakeConfig, Method};
@@ -41,5 +42,25 @@ fn trace(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, trace);
+/// `BvhView::from_bytes` on the demo's SRDH blob: header, CRC-32, archive
+/// and tree checks, all linear in the blob.
+fn validate(c: &mut Criterion) {
+    let scene = demo_scene();
+    let bvh = bake(&scene, &BakeConfig::default()).expect("bakes");
+    let blob = encode_blob(bvh.view()).expect("encodes");
+    let mut group = c.benchmark_group("from_bytes/demo");
+    group.throughput(Throughput::Bytes(blob.len() as u64));
+    group.sample_size(50);
+    group.bench_function("srdh", |b| {
+        b.iter(|| {
+            BvhView::from_bytes(black_box(&blob))
+                .expect("validates")
+                .nodes()
+                .len()
+        })
+    });
+    group.finish();
+}
+
+criterion_group!(benches, trace, validate);
 criterion_main!(benches);
