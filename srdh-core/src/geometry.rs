@@ -2,7 +2,7 @@
 
 use crate::Node;
 use bytemuck::{Pod, Zeroable};
-use glam::{BVec3A, Vec3, Vec3A, Vec4};
+use glam::{Vec3, Vec3A};
 
 /// A ray segment: points `origin + t·dir` with `tmin <= t <= tmax`.
 ///
@@ -110,7 +110,7 @@ impl Triangle {
     #[must_use]
     pub fn intersect(&self, ray: &PreparedRay) -> Option<f32> {
         let s = &ray.shear;
-        let o = ray.origin;
+        let o = ray.origin();
         let a = Vec3A::from_array(self.v[0]) - o;
         let b = Vec3A::from_array(self.v[1]) - o;
         let c = Vec3A::from_array(self.v[2]) - o;
@@ -151,7 +151,7 @@ impl Triangle {
         // decided as an exact evaluation decides it, not by the rounding of
         // the sheared frame. Only triangles that pass the edge tests get here.
         let wide = |p: [f32; 3]| Vec3::from_array(p).as_dvec3();
-        let origin = ray.origin.as_dvec3();
+        let origin = ray.origin().as_dvec3();
         let (a, b, c) = (
             wide(self.v[0]) - origin,
             wide(self.v[1]) - origin,
@@ -201,15 +201,34 @@ pub(crate) struct Shear {
 /// triangle inside it.
 const WIDEN: f32 = 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f32::EPSILON * 0.5);
 
+/// Four `f32` lanes, 16-byte aligned, for one aligned SIMD load: `x, y, z`
+/// and a lane no test reads.
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(16))]
+struct Lanes([f32; 4]);
+
+/// The widening of [`WIDEN`] as one product per extreme, for rays with
+/// `tmin >= 0` (shadow rays, primary rays): `1 ∓ 2⁻²⁰`, exact in `f32`.
+/// With `u = 2⁻²⁴`, the product's own rounding leaves at least `15u` of
+/// relative widening where the two-step form gives at most `7u`, so this
+/// form accepts every ray the general one accepts (and a few more within
+/// rounding): it is as conservative, with a shorter dependency chain.
+const NEAR_SCALE: f32 = 1.0 - 8.0 * f32::EPSILON;
+const FAR_SCALE: f32 = 1.0 + 8.0 * f32::EPSILON;
+
 /// A ray with everything the box and triangle tests need precomputed once.
 #[derive(Clone, Copy, Debug)]
 pub struct PreparedRay {
-    origin: Vec3A,
+    origin: Lanes,
     dir: Vec3A,
-    inv_dir: Vec3A,
-    /// Lanes whose direction has its sign bit set (for the near/far planes).
-    negative: BVec3A,
-    /// Same as `negative`, bit `a` for axis `a`, for the kernels.
+    /// `1/dir` per axis, except that an infinite quotient (a zero or
+    /// subnormal direction component) is `+inf` whatever its sign: for the
+    /// slab test such an axis is the closed slab `min <= origin <= max`
+    /// either way, and a single sign makes the min/max form exact (see
+    /// `hits_bounds`).
+    inv_dir: Lanes,
+    /// Bit `a` is set when the direction on axis `a` has its sign bit set,
+    /// for the kernels.
     negative_bits: u32,
     tmin: f32,
     tmax: f32,
@@ -224,16 +243,10 @@ impl PreparedRay {
     #[must_use]
     pub fn new(ray: &Ray) -> PreparedRay {
         let traceable = ray.is_traceable();
-        let origin = Vec3A::from_array(ray.origin);
         let dir = Vec3A::from_array(ray.dir);
         let negative_bits = (ray.dir[0].is_sign_negative() as u32)
             | (ray.dir[1].is_sign_negative() as u32) << 1
             | (ray.dir[2].is_sign_negative() as u32) << 2;
-        let negative = BVec3A::new(
-            negative_bits & 1 != 0,
-            negative_bits & 2 != 0,
-            negative_bits & 4 != 0,
-        );
         // The dominant axis becomes z; swapping x and y for a negative z keeps
         // the winding, so the sign tests above accept both orientations alike.
         let kz = dir.abs().max_position();
@@ -250,17 +263,33 @@ impl PreparedRay {
             sx: dir[kx] * sz,
             sy: dir[ky] * sz,
         };
+        let slab_inverse = |d: f32| {
+            let inv = 1.0 / d;
+            if inv.is_infinite() {
+                f32::INFINITY
+            } else {
+                inv
+            }
+        };
+        let [ox, oy, oz] = ray.origin;
+        let [dx, dy, dz] = ray.dir;
         PreparedRay {
-            origin,
+            origin: Lanes([ox, oy, oz, 0.0]),
             dir,
-            inv_dir: dir.recip(),
-            negative,
+            inv_dir: Lanes([slab_inverse(dx), slab_inverse(dy), slab_inverse(dz), 0.0]),
             negative_bits,
             tmin: ray.tmin,
             tmax: ray.tmax,
             shear,
             traceable,
         }
+    }
+
+    /// The origin as a vector (its fourth lane is zero).
+    #[inline(always)]
+    fn origin(&self) -> Vec3A {
+        let [x, y, z, _] = self.origin.0;
+        Vec3A::new(x, y, z)
     }
 
     /// Whether the ray can hit anything at all (see [`Ray::is_traceable`]).
@@ -279,46 +308,126 @@ impl PreparedRay {
     }
 
     /// Whether the segment `[tmin, tmax]` touches the box `[min, max]`
-    /// (boundaries included).
+    /// (boundaries included). The box must not be inverted (`min <= max` on
+    /// every axis, as [`BvhView`](crate::BvhView) proves of its nodes and as
+    /// a triangle's bounds are); for an inverted one the answer is
+    /// unspecified, though never a panic.
     #[inline]
     #[must_use]
     pub fn hits_box(&self, min: &[f32; 3], max: &[f32; 3]) -> bool {
-        self.hits_bounds(Vec3A::from_array(*min), Vec3A::from_array(*max))
+        self.hits_bounds(&[min[0], min[1], min[2], 0.0], &[max[0], max[1], max[2], 0.0])
     }
 
     /// Whether the segment touches `node`'s box: [`PreparedRay::hits_box`]
-    /// with each corner fetched by one 16-byte load (the fourth lane, the
-    /// node's index or meta word, is ignored by every operation below).
+    /// reading each corner straight from the node (its fourth word, the
+    /// node's index or meta, lands in a lane no test reads).
     #[inline(always)]
     pub(crate) fn hits_node(&self, node: &Node) -> bool {
-        let words: &[f32; 8] = bytemuck::cast_ref(node);
-        let min = Vec3A::from_vec4(Vec4::from_slice(&words[..4]));
-        let max = Vec3A::from_vec4(Vec4::from_slice(&words[4..]));
+        let [min, max]: &[[f32; 4]; 2] = bytemuck::cast_ref(node);
         self.hits_bounds(min, max)
     }
 
-    /// The slab test. Near and far planes are chosen by the direction's sign,
-    /// so a zero direction component gives `±inf` or, for an origin exactly
-    /// on a plane, `0·inf = NaN`; the selects ignore a NaN lane, which is
-    /// right: such a ray runs inside the closed slab for every `t`.
+    /// The slab test, in min/max form: per axis `t0 = (min − o)/d` and
+    /// `t1 = (max − o)/d`, the near distance the smaller, the far the larger,
+    /// clamped to `[tmin, tmax]`; then the extremes over the axes, widened
+    /// against rounding, must overlap.
+    ///
+    /// For a finite `1/d` the smaller product is the one the sign of `d`
+    /// picks (rounding is monotone and `min <= max`). For an axis the ray
+    /// runs parallel to, `1/d = +inf`: a plane on the far side of the origin
+    /// gives `±inf` and a plane through the origin `0·inf = NaN`. Every
+    /// min/max below returns its *second* operand when either is NaN (the
+    /// x86 `minps`/`maxps` rule, spelled out in the portable path), and the
+    /// operands are ordered so that such an axis ends as the closed slab:
+    /// no constraint when `min <= o <= max`, else `±inf`, which rejects.
     #[inline(always)]
-    fn hits_bounds(&self, min: Vec3A, max: Vec3A) -> bool {
-        let near_plane = Vec3A::select(self.negative, max, min);
-        let far_plane = Vec3A::select(self.negative, min, max);
-        let near = (near_plane - self.origin) * self.inv_dir;
-        let far = (far_plane - self.origin) * self.inv_dir;
-        let tmin = Vec3A::splat(self.tmin);
-        let tmax = Vec3A::splat(self.tmax);
-        // `cmpgt`/`cmplt` are false for NaN, so a NaN lane falls back to tmin/tmax.
-        let near = Vec3A::select(near.cmpgt(tmin), near, tmin).max_element();
-        let far = Vec3A::select(far.cmplt(tmax), far, tmax).min_element();
+    fn hits_bounds(&self, min: &[f32; 4], max: &[f32; 4]) -> bool {
+        let (near, far) = self.slab_extremes(min, max);
         // Widening is monotone, so widening the extremes once is the same as
         // widening every lane (and widening tmin/tmax too only loosens the
         // test). An infinite extreme widens to NaN exactly when the box lies
         // outside a slab the ray runs parallel to (near = +inf, far = −inf),
         // and NaN fails the comparison: rejected, as it must be.
-        near - near.abs() * WIDEN <= far + far.abs() * WIDEN
+        if self.tmin >= 0.0 {
+            // Both extremes are then non-negative wherever the test can pass
+            // (a negative far rejects in either form).
+            near * NEAR_SCALE <= far * FAR_SCALE
+        } else {
+            near - near.abs() * WIDEN <= far + far.abs() * WIDEN
+        }
     }
+
+    /// The near and far extremes of [`PreparedRay::hits_bounds`], SSE2
+    /// (baseline on x86-64): four lanes per operation, the fourth ignored.
+    #[cfg(all(target_arch = "x86_64", target_feature = "sse2", not(srdh_portable_slab)))]
+    #[inline(always)]
+    fn slab_extremes(&self, min: &[f32; 4], max: &[f32; 4]) -> (f32, f32) {
+        use core::arch::x86_64::{
+            _mm_cvtss_f32, _mm_load_ps, _mm_loadu_ps, _mm_max_ps, _mm_max_ss, _mm_min_ps, _mm_min_ss,
+            _mm_movehl_ps, _mm_mul_ps, _mm_set1_ps, _mm_shuffle_ps, _mm_sub_ps,
+        };
+        // SAFETY: each pointer is to four `f32`s (unaligned loads for the
+        // corners, aligned ones for the `Lanes`), and SSE2 is enabled (the
+        // `cfg`).
+        unsafe {
+            let origin = _mm_load_ps(self.origin.0.as_ptr());
+            let inv = _mm_load_ps(self.inv_dir.0.as_ptr());
+            let t0 = _mm_mul_ps(_mm_sub_ps(_mm_loadu_ps(min.as_ptr()), origin), inv);
+            let t1 = _mm_mul_ps(_mm_sub_ps(_mm_loadu_ps(max.as_ptr()), origin), inv);
+            // `_mm_min_ps(a, b)` is `a < b ? a : b`, `_mm_max_ps(a, b)` is
+            // `a > b ? a : b`: a NaN in either gives `b`.
+            let near = _mm_max_ps(_mm_min_ps(t1, t0), _mm_set1_ps(self.tmin));
+            let far = _mm_min_ps(_mm_max_ps(t0, t1), _mm_set1_ps(self.tmax));
+            // No NaN is left; reduce lanes x, y, z.
+            let near = _mm_max_ss(
+                _mm_max_ss(near, _mm_shuffle_ps::<0b01>(near, near)),
+                _mm_movehl_ps(near, near),
+            );
+            let far = _mm_min_ss(
+                _mm_min_ss(far, _mm_shuffle_ps::<0b01>(far, far)),
+                _mm_movehl_ps(far, far),
+            );
+            (_mm_cvtss_f32(near), _mm_cvtss_f32(far))
+        }
+    }
+
+    /// The near and far extremes of [`PreparedRay::hits_bounds`] on targets
+    /// without SSE2. CI runs the core's tests on this path too
+    /// (`--cfg srdh_portable_slab`).
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "sse2", not(srdh_portable_slab))))]
+    #[inline(always)]
+    fn slab_extremes(&self, min: &[f32; 4], max: &[f32; 4]) -> (f32, f32) {
+        slab_extremes_portable(&self.origin.0, &self.inv_dir.0, min, max, self.tmin, self.tmax)
+    }
+}
+
+/// The slab extremes with glam's vectors (NEON, wasm SIMD or scalar, as
+/// the target has): the portable path, and the reference the SSE2 path is
+/// tested against. `select(a < b, a, b)` is x86's `minps(a, b)` and
+/// `select(a > b, a, b)` its `maxps(a, b)`, NaN rule included.
+#[cfg_attr(
+    all(target_arch = "x86_64", target_feature = "sse2", not(srdh_portable_slab)),
+    allow(dead_code)
+)]
+#[inline(always)]
+fn slab_extremes_portable(
+    origin: &[f32; 4],
+    inv: &[f32; 4],
+    min: &[f32; 4],
+    max: &[f32; 4],
+    tmin: f32,
+    tmax: f32,
+) -> (f32, f32) {
+    let three = |&[x, y, z, _]: &[f32; 4]| Vec3A::new(x, y, z);
+    let (origin, inv) = (three(origin), three(inv));
+    let t0 = (three(min) - origin) * inv;
+    let t1 = (three(max) - origin) * inv;
+    let near = Vec3A::select(t1.cmplt(t0), t1, t0);
+    let far = Vec3A::select(t0.cmpgt(t1), t0, t1);
+    let (tmin, tmax) = (Vec3A::splat(tmin), Vec3A::splat(tmax));
+    let near = Vec3A::select(near.cmpgt(tmin), near, tmin).max_element();
+    let far = Vec3A::select(far.cmplt(tmax), far, tmax).min_element();
+    (near, far)
 }
 
 #[cfg(test)]
@@ -372,6 +481,91 @@ mod tests {
         // A flat box (a triangle in a plane) is hit.
         let r = ray([0.5, 0.5, -1.0], [0.0, 0.0, 1.0]);
         assert!(r.hits_box(&[0.0, 0.0, 0.0], &[1.0, 1.0, 0.0]));
+    }
+
+    /// The segment's overlap with the box in f64, a zero direction being the
+    /// closed slab: `(near, far)`, overlapping when `near <= far`.
+    fn overlap_f64(r: &Ray, min: [f32; 3], max: [f32; 3]) -> (f64, f64) {
+        let (mut near, mut far) = (f64::from(r.tmin), f64::from(r.tmax));
+        for a in 0..3 {
+            let (o, d) = (f64::from(r.origin[a]), f64::from(r.dir[a]));
+            let (lo, hi) = (f64::from(min[a]), f64::from(max[a]));
+            if d == 0.0 {
+                if o < lo || o > hi {
+                    return (f64::INFINITY, f64::NEG_INFINITY);
+                }
+                continue;
+            }
+            let (t0, t1) = ((lo - o) / d, (hi - o) / d);
+            near = near.max(t0.min(t1));
+            far = far.min(t0.max(t1));
+        }
+        (near, far)
+    }
+
+    /// Per axis: directions of both zeros, subnormal, unit and other sizes
+    /// of both signs; origins below, on, inside and above the slab `[0, 1]`.
+    /// Every combination over three axes, for three parameter ranges.
+    fn box_test_cases(mut check: impl FnMut(&Ray, [f32; 3], [f32; 3])) {
+        let dirs = [0.0, -0.0, 1e-40, -1e-40, 1.0, -1.0, 0.37, -3.5];
+        let origins = [-1.0, 0.0, 0.5, 1.0, 2.0];
+        let mut axis = [(0.0, 0.0); 40];
+        for (i, slot) in axis.iter_mut().enumerate() {
+            *slot = (origins[i % 5], dirs[i / 5]);
+        }
+        for (tmin, tmax) in [(0.0, 1.0), (0.0, f32::INFINITY), (-2.0, 0.75)] {
+            for &(ox, dx) in &axis {
+                for &(oy, dy) in &axis {
+                    for &(oz, dz) in &axis {
+                        let r = Ray::new([ox, oy, oz], [dx, dy, dz], tmin, tmax);
+                        if r.is_traceable() {
+                            check(&r, [0.0; 3], [1.0; 3]);
+                            // A flat box, as a triangle in an axis plane has.
+                            check(&r, [0.0, 0.0, 1.0], [1.0, 1.0, 1.0]);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn box_test_is_conservative_and_tight_against_f64() {
+        let mut cases = 0;
+        box_test_cases(|r, min, max| {
+            let (near, far) = overlap_f64(r, min, max);
+            // Parameters beyond f32's range are out of the test's reach (a
+            // subnormal direction's `1/d` is `inf` in f32): skip those.
+            if near.abs() > 1e30 && near.is_finite() || far.abs() > 1e30 && far.is_finite() {
+                return;
+            }
+            let hit = PreparedRay::new(r).hits_box(&min, &max);
+            if near <= far {
+                assert!(hit, "missed a box the segment meets: {r:?} {min:?}–{max:?}");
+            } else if near > far + 1e-5 * (1.0 + far.abs()) && !r.dir.iter().any(|d| d.is_subnormal()) {
+                // (A subnormal component moves the ray by less than any f32
+                // coordinate step over these ranges: the test may take it as
+                // zero, which is tight in space if not in `t`.)
+                assert!(!hit, "hit a box the segment misses: {r:?} {min:?}–{max:?}");
+            }
+            cases += 1;
+        });
+        assert!(cases > 100_000, "{cases}");
+    }
+
+    #[cfg(all(target_arch = "x86_64", target_feature = "sse2", not(srdh_portable_slab)))]
+    #[test]
+    fn sse2_slab_extremes_equal_the_portable_ones() {
+        box_test_cases(|r, min, max| {
+            let p = PreparedRay::new(r);
+            let (min, max) = (
+                Lanes([min[0], min[1], min[2], 0.0]),
+                Lanes([max[0], max[1], max[2], 0.0]),
+            );
+            let simd = p.slab_extremes(&min.0, &max.0);
+            let portable = slab_extremes_portable(&p.origin.0, &p.inv_dir.0, &min.0, &max.0, p.tmin, p.tmax);
+            assert_eq!(simd, portable, "{r:?}");
+        });
     }
 
     #[test]
