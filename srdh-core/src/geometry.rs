@@ -1,6 +1,6 @@
 //! Rays, triangles, and the two intersection tests traversal is made of.
 
-use crate::Node;
+use crate::{Kernel, Node};
 use bytemuck::{Pod, Zeroable};
 use glam::{Vec3, Vec3A};
 
@@ -192,6 +192,19 @@ pub(crate) struct Shear {
     sy: f32,
 }
 
+/// The table of [`PreparedRay::right_first`]: bit `axis << 2 | kernel`, for
+/// a ray whose direction signs are `negative_bits`.
+fn right_first_bits(negative_bits: u32) -> u32 {
+    let mut bits = 0;
+    for axis in 0..3 {
+        let negative = (negative_bits >> axis) & 1 != 0;
+        for kernel in Kernel::ALL {
+            bits |= u32::from(kernel.right_first(negative)) << (axis << 2 | kernel as u32);
+        }
+    }
+    bits
+}
+
 /// `2·γ(3)` with `γ(n) = n·ε / (1 − n·ε)`, `ε = 2⁻²⁴`: widening the far
 /// slab distance by this relative amount makes the box test conservative
 /// against rounding (Ize, "Robust BVH Ray Traversal", JCGT 2013). The near
@@ -230,6 +243,9 @@ pub struct PreparedRay {
     /// Bit `a` is set when the direction on axis `a` has its sign bit set,
     /// for the kernels.
     negative_bits: u32,
+    /// Bit `meta & 0b1111` of an inner node (its kernel axis and kernel) says
+    /// whether that node visits its right child first for this ray.
+    right_first_bits: u32,
     tmin: f32,
     tmax: f32,
     shear: Shear,
@@ -278,6 +294,7 @@ impl PreparedRay {
             dir,
             inv_dir: Lanes([slab_inverse(dx), slab_inverse(dy), slab_inverse(dz), 0.0]),
             negative_bits,
+            right_first_bits: right_first_bits(negative_bits),
             tmin: ray.tmin,
             tmax: ray.tmax,
             shear,
@@ -305,6 +322,14 @@ impl PreparedRay {
     #[must_use]
     pub fn negative_bits(&self) -> u32 {
         self.negative_bits
+    }
+
+    /// Whether an inner node whose `meta` is `meta` visits its right child
+    /// first for this ray (one shift: its kernel for every kernel and axis,
+    /// tabled once per ray).
+    #[inline(always)]
+    pub(crate) fn right_first(&self, meta: u32) -> u32 {
+        (self.right_first_bits >> (meta & 0b1111)) & 1
     }
 
     /// Whether the segment `[tmin, tmax]` touches the box `[min, max]`
@@ -566,6 +591,31 @@ mod tests {
             let portable = slab_extremes_portable(&p.origin.0, &p.inv_dir.0, &min.0, &max.0, p.tmin, p.tmax);
             assert_eq!(simd, portable, "{r:?}");
         });
+    }
+
+    #[test]
+    fn tabled_child_order_is_each_kernels_order() {
+        let axes = [crate::Axis::X, crate::Axis::Y, crate::Axis::Z];
+        for signs in 0..8u32 {
+            let sign = |a: u32| if signs >> a & 1 != 0 { -1.0 } else { 1.0 };
+            let r = PreparedRay::new(&Ray::new(
+                [0.0; 3],
+                [sign(0) * 0.5, sign(1) * 2.0, sign(2)],
+                0.0,
+                1.0,
+            ));
+            for axis in axes {
+                for kernel in Kernel::ALL {
+                    let node = Node::inner([0.0; 3], [1.0; 3], 1, axis, kernel);
+                    let negative = signs >> axis.index() & 1 != 0;
+                    assert_eq!(
+                        r.right_first(node.meta) != 0,
+                        kernel.right_first(negative),
+                        "{kernel:?} on {axis:?}, signs {signs:03b}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]

@@ -50,9 +50,7 @@ impl Counter for TraversalStats {
 /// Whether an inner node's kernel visits its right child first for this ray.
 #[inline(always)]
 fn right_first(node: &Node, ray: &PreparedRay) -> u32 {
-    let kernel = node.meta & 0b11;
-    let negative = (ray.negative_bits() >> node.axis_bits()) & 1;
-    ((kernel >> 1) & negative) ^ (kernel & 1)
+    ray.right_first(node.meta)
 }
 
 /// Which child of an inner node is visited first.
