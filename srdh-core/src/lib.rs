@@ -22,8 +22,14 @@
 //! ```
 //!
 //! ## Cargo features
-//! None. The binary format is fixed by the rkyv features this crate pins
-//! (`little_endian`, `aligned`, `pointer_width_32`); see [`blob`].
+//! - `std` (off by default): the blob checksum picks the CPU's carry-less
+//!   multiply at run time, which about halves validation time; the crate is
+//!   `no_std` either way. srdh-build and the `srdh` command turn it on.
+//!
+//! The binary format is fixed by the rkyv features this crate pins
+//! (`little_endian`, `aligned`, `pointer_width_32`); see [`blob`]. The box
+//! test uses SSE2 on x86-64 and glam's vectors elsewhere (`--cfg
+//! srdh_portable_slab` forces the latter, for testing it).
 #![no_std]
 #![forbid(unsafe_op_in_unsafe_fn)]
 #![warn(missing_docs, clippy::missing_safety_doc, clippy::undocumented_unsafe_blocks)]
