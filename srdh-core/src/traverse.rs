@@ -47,12 +47,6 @@ impl Counter for TraversalStats {
     }
 }
 
-/// Whether an inner node's kernel visits its right child first for this ray.
-#[inline(always)]
-fn right_first(node: &Node, ray: &PreparedRay) -> u32 {
-    ray.right_first(node.meta)
-}
-
 /// Which child of an inner node is visited first.
 trait ChildOrder {
     /// 1 when the right child of `node` (at `index`) goes first, else 0.
@@ -65,7 +59,7 @@ struct KernelOrder;
 impl ChildOrder for KernelOrder {
     #[inline(always)]
     fn first_is_right(&mut self, _: u32, node: &Node, ray: &PreparedRay) -> u32 {
-        right_first(node, ray)
+        ray.right_first(node.meta)
     }
 }
 
@@ -233,7 +227,7 @@ pub fn occluded_reference(bvh: &BvhView<'_>, ray: &Ray) -> (bool, TraversalStats
                 t.intersect(ray).is_some()
             });
         }
-        let (first, second) = if right_first(node, ray) == 1 {
+        let (first, second) = if ray.right_first(node.meta) == 1 {
             (node.index + 1, node.index)
         } else {
             (node.index, node.index + 1)
