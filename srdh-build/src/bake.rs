@@ -6,7 +6,7 @@ use crate::kernels::{choose_kernels, Costs};
 use crate::raygen::shadow_rays;
 use crate::sah::{build_sah, BuildError};
 use crate::scene::Scene;
-use crate::srdh::{build_srdh, KernelSet, SrdhConfig};
+use crate::srdh::{build_srdh_reported, HitPriceChoice, KernelSet, SrdhConfig};
 use crate::tree::Bvh;
 use srdh_core::Ray;
 use std::time::Instant;
@@ -82,34 +82,34 @@ pub fn ordered(sah: &Bvh, rays: &[Ray], hits: &AllHits, config: &BakeConfig) -> 
 }
 
 /// Stage 3: the SRDH build from `rays` and their hits in the stage-1 tree,
-/// then the bottom-up kernel re-choice on the finished tree (which needs the
-/// rays' hits in the new tree: one more all-hits trace).
+/// then the bottom-up kernel re-choice on the finished tree (the hits name
+/// input triangles, so the stage-1 record serves the new tree as well).
+/// Also says which hit price the build kept.
 ///
 /// # Errors
-/// What [`build_srdh`] rejects.
+/// What [`build_srdh`](crate::srdh::build_srdh) rejects.
 pub fn srdh_stage(
     scene: &Scene,
     rays: &[Ray],
     hits: &AllHits,
     config: &BakeConfig,
-) -> Result<Bvh, BuildError> {
+) -> Result<(Bvh, HitPriceChoice), BuildError> {
     let srdh = SrdhConfig {
         kernels: config.kernels,
         ..config.srdh
     };
-    let mut bvh = build_srdh(&scene.triangles, rays, hits, &srdh)?;
+    let (mut bvh, choice) = build_srdh_reported(&scene.triangles, rays, hits, &srdh)?;
     if config.kernel_passes > 0 {
-        let own_hits = AllHits::trace(&bvh, rays);
         choose_kernels(
             &mut bvh,
             rays,
-            &own_hits,
+            hits,
             config.kernels,
             config.costs(),
             config.kernel_passes,
         );
     }
-    Ok(bvh)
+    Ok((bvh, choice))
 }
 
 /// Wall-clock seconds of each stage of a bake; zero for stages the method
@@ -127,6 +127,8 @@ pub struct BakeTimes {
     pub final_s: f64,
     /// Training rays made.
     pub train_rays: usize,
+    /// The hit price exponent the SRDH build kept (`srdh` only).
+    pub hit_exponent: Option<f64>,
 }
 
 /// Bake `scene` with `config`: the SAH tree, and for the ray-driven methods
@@ -162,7 +164,9 @@ pub fn bake_timed(scene: &Scene, config: &BakeConfig) -> Result<(Bvh, BakeTimes)
         Method::Ordered => ordered(&sah, &rays, &hits, config),
         _ => {
             drop(sah);
-            srdh_stage(scene, &rays, &hits, config)?
+            let (bvh, choice) = srdh_stage(scene, &rays, &hits, config)?;
+            times.hit_exponent = Some(choice.hit_exponent);
+            bvh
         }
     };
     times.final_s = start.elapsed().as_secs_f64();

@@ -268,7 +268,9 @@ pub fn run_bench(
         bvh: ordered,
         build_s: preprocessing + ordered_s,
     });
-    let srdh = |rays: &[Ray], hits: &AllHits, set: KernelSet| srdh_stage(scene, rays, hits, &bake(set));
+    let srdh = |rays: &[Ray], hits: &AllHits, set: KernelSet| {
+        srdh_stage(scene, rays, hits, &bake(set)).map(|(bvh, _)| bvh)
+    };
     progress.stage("SRDH build (lr kernels)");
     let (lr, srdh_lr_s) = timed(|| srdh(&train, &hits, KernelSet::Lr));
     stages.srdh_lr_s = srdh_lr_s;

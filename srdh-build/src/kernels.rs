@@ -409,13 +409,13 @@ pub fn oracle_stats(bvh: &Bvh, ray: &Ray) -> srdh_core::TraversalStats {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::sah::{build_sah, SahConfig};
     use srdh_core::{occluded_counted, Triangle};
 
     /// A seeded soup of small triangles and rays through it.
-    fn scene(seed: u64, n: usize, rays: usize) -> (Vec<Triangle>, Vec<Ray>) {
+    pub(crate) fn scene(seed: u64, n: usize, rays: usize) -> (Vec<Triangle>, Vec<Ray>) {
         let mut state = seed;
         let mut next = move || {
             state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);

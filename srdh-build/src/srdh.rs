@@ -21,17 +21,30 @@
 //!   wherever it goes, which ignores spatial locality and builds worse trees.
 //! - **Rays that hit nothing** still count: they price the partition by which
 //!   child boxes they cross, a ray-sampled SAH.
-//! - **Rays that hit inside a child** pay `|X|^0.9` for it (`hit_exponent`),
-//!   not `|X|`: an any-hit ray stops at its hit instead of testing the whole
-//!   child, so the paper's `|X|` overprices the children that hold
-//!   occluders. Measured as srdh-all's cost against the best fixed SAH order,
-//!   averaged over 14×14, 16×16 and 18×18 training sets, exponent 1 → 0.9:
-//!   sponza −42.6% → −51.6%, crytek_sponza −53.2% → −56.5%, cornell_box
-//!   −10.8% → −13.6%, sibenik −19.5% → −20.7%, the embedded demo −22.3% →
-//!   −24.9%, bunny −5.6% → −5.5%, conference −19.5% → −18.1%, armadillo −5.6%
-//!   → −4.2%. 0.75, 0.5 and a logarithmic price gain more on sponza, sibenik,
-//!   conference and the demo (up to −30.6%) but lose crytek_sponza (−50.6%
-//!   at 0.5) and armadillo (−1.6%).
+//! - **Rays that hit inside a child** pay `|X|^p` for it, not `|X|`: an
+//!   any-hit ray stops at its hit instead of testing the whole child, so the
+//!   paper's `|X|` overprices the children that hold occluders. Measured as
+//!   srdh-all's cost against the best fixed SAH order, averaged over 14×14,
+//!   16×16 and 18×18 training sets, `p` = 1 → 0.9: sponza −42.6% → −51.6%,
+//!   crytek_sponza −53.2% → −56.5%, cornell_box −10.8% → −13.6%, sibenik
+//!   −19.5% → −20.7%, the embedded demo −22.3% → −24.9%, bunny −5.6% →
+//!   −5.5%, conference −19.5% → −18.1%, armadillo −5.6% → −4.2%. 0.75, 0.5
+//!   and a logarithmic price gain more on sponza, sibenik, conference and the
+//!   demo (up to −30.6%) but lose crytek_sponza (−50.6% at 0.5) and
+//!   armadillo (−1.6%).
+//! - **Which `p`, per scene:** the build shapes one tree top per exponent of
+//!   [`SrdhConfig::hit_exponents`] (0.9 and the paper's 1 by default) and
+//!   keeps the one whose training rays cost least, counted exactly (see
+//!   [`build_srdh_reported`]). The training cost of a finished tree ranks
+//!   test costs well: of the 44 (scene, training set) pairs on the shared
+//!   scenes (7 scenes × 12–20 pixels square) where the two exponents built
+//!   different trees, it picked the one cheaper on the 256×256 test rays 38
+//!   times. Mean over those seven training sets, 0.9 alone → both:
+//!   conference −19.1% → −20.3%, crytek_sponza −55.0% → −55.8%, armadillo
+//!   −3.5% → −4.4%, bunny −5.8% → −6.1%, sibenik −20.0% → −20.2%, sponza
+//!   and cornell_box unchanged; the spread between training sets narrows on
+//!   conference (12.7 → 10.0 points), sibenik (7.3 → 6.3) and bunny (3.3 →
+//!   1.8) and widens on armadillo (2.9 → 4.5).
 //! - **Nodes few or no rays reach:** an SAH prior of `sah_weight`
 //!   pseudo-rays, which cross the node, hit nothing, and cross a child with
 //!   probability proportional to its surface area, is added to every price, so
@@ -109,7 +122,8 @@ pub enum CostModel {
     /// The paper's formula verbatim: every visiting ray charges `|X|`.
     Literal,
     /// A visiting ray pays a box test for the child, and `|X|` only when it
-    /// crosses the child's box (`|X|^hit_exponent` when it also hits inside).
+    /// crosses the child's box (`|X|^p`, `p` a hit exponent, when it also
+    /// hits inside).
     Gated,
 }
 
@@ -126,11 +140,74 @@ pub struct SrdhConfig {
     /// Pseudo-rays of SAH prior added at every node.
     pub sah_weight: f64,
     /// With [`CostModel::Gated`], a ray that crosses a candidate child's box
-    /// and hits one of its `n` triangles pays `n^hit_exponent` (0 < p ≤ 1)
-    /// instead of `n`: it stops at its hit. 1 is the paper's price.
-    pub hit_exponent: f64,
+    /// and hits one of its `n` triangles pays `n^p` (0 < p ≤ 1) instead of
+    /// `n`: it stops at its hit. 1 is the paper's price. The build shapes
+    /// one tree top per exponent and keeps the one whose training rays cost
+    /// least.
+    pub hit_exponents: HitExponents,
     /// When a node that fits in a leaf becomes one.
     pub leaf_rule: LeafRule,
+}
+
+/// The hit prices an SRDH build tries: one to [`HitExponents::MAX`]
+/// exponents, in order (the first wins ties).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HitExponents {
+    values: [f64; HitExponents::MAX],
+    len: usize,
+}
+
+impl HitExponents {
+    /// Most exponents one build tries.
+    pub const MAX: usize = 4;
+
+    /// 0.9, then the paper's 1.
+    pub const DEFAULT: HitExponents = HitExponents {
+        values: [0.9, 1.0, 0.0, 0.0],
+        len: 2,
+    };
+
+    /// The exponents `values`, or `None` unless there are 1 to
+    /// [`HitExponents::MAX`] of them (their range is checked by the build).
+    #[must_use]
+    pub fn new(values: &[f64]) -> Option<HitExponents> {
+        if values.is_empty() || values.len() > HitExponents::MAX {
+            return None;
+        }
+        let mut out = [0.0; HitExponents::MAX];
+        out[..values.len()].copy_from_slice(values);
+        Some(HitExponents {
+            values: out,
+            len: values.len(),
+        })
+    }
+
+    /// One exponent.
+    #[must_use]
+    pub fn single(value: f64) -> HitExponents {
+        HitExponents {
+            values: [value, 0.0, 0.0, 0.0],
+            len: 1,
+        }
+    }
+
+    /// The exponents, in order.
+    #[must_use]
+    pub fn as_slice(&self) -> &[f64] {
+        &self.values[..self.len]
+    }
+}
+
+impl std::fmt::Display for HitExponents {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        for (i, e) in self.as_slice().iter().enumerate() {
+            if i > 0 {
+                f.write_str(",")?;
+            }
+            write!(f, "{e}")?;
+        }
+        Ok(())
+    }
 }
 
 /// The leaf criterion of the SRDH build.
@@ -150,7 +227,7 @@ impl Default for SrdhConfig {
             kernels: KernelSet::All,
             cost_model: CostModel::Gated,
             sah_weight: 4.0,
-            hit_exponent: 0.9,
+            hit_exponents: HitExponents::DEFAULT,
             leaf_rule: LeafRule::Sah,
         }
     }
@@ -158,6 +235,8 @@ impl Default for SrdhConfig {
 
 struct Context<'a> {
     config: &'a SrdhConfig,
+    /// This candidate's hit price exponent.
+    hit_exponent: f64,
     rays: &'a [PreparedRay],
     hits: &'a AllHits,
     /// Input triangle → its current index in the primitive array. Each subtree
@@ -192,6 +271,38 @@ pub fn build_srdh(
     hits: &AllHits,
     config: &SrdhConfig,
 ) -> Result<Bvh, BuildError> {
+    build_srdh_reported(triangles, rays, hits, config).map(|(bvh, _)| bvh)
+}
+
+/// Which of the hit prices an SRDH build kept, and why.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct HitPriceChoice {
+    /// The exponent of the tree kept.
+    pub hit_exponent: f64,
+    /// Box and triangle tests of the training rays on each candidate, in the
+    /// order of [`SrdhConfig::hit_exponents`] (the SRDH paper's `C(root, r)`
+    /// summed, under the build's kernels; unused entries 0).
+    pub training_costs: [f64; HitExponents::MAX],
+}
+
+/// [`build_srdh`], also saying which hit price it kept.
+///
+/// For each exponent the rays shape a tree *top*: every node some training
+/// ray visits, with the subtrees no ray visits left as placeholders, whose
+/// cost for the training rays is known without building them (none visits
+/// them). The top whose training rays cost least wins, and only its
+/// placeholders get their SAH subtrees. A top took 0.10–0.28× the time of
+/// an SAH build on six of the shared scenes (cornell_box's 36 triangles are
+/// all fixed cost), so a second exponent adds that, not a second build.
+///
+/// # Errors
+/// What [`build_srdh`] rejects.
+pub fn build_srdh_reported(
+    triangles: &[Triangle],
+    rays: &[Ray],
+    hits: &AllHits,
+    config: &SrdhConfig,
+) -> Result<(Bvh, HitPriceChoice), BuildError> {
     if hits.ray_count() != rays.len() {
         return Err(BuildError::InvalidConfig(format!(
             "the all-hits record has {} rays, the ray set {}",
@@ -205,30 +316,167 @@ pub fn build_srdh(
             config.sah_weight
         )));
     }
-    if !(config.hit_exponent > 0.0 && config.hit_exponent <= 1.0) {
+    if let Some(bad) = config
+        .hit_exponents
+        .as_slice()
+        .iter()
+        .find(|&&e| !(e > 0.0 && e <= 1.0))
+    {
         return Err(BuildError::InvalidConfig(format!(
-            "hit_exponent is {}, must be in (0, 1]",
-            config.hit_exponent
+            "hit exponent {bad} must be in (0, 1]"
         )));
     }
-    let mut prims = sah::prepare(triangles, &config.sah)?;
+    let prims = sah::prepare(triangles, &config.sah)?;
+    let prepared: Vec<PreparedRay> = rays.par_iter().map(PreparedRay::new).collect();
+    let tops: Vec<Top> = config
+        .hit_exponents
+        .as_slice()
+        .par_iter()
+        .map(|&hit_exponent| build_top(config, hit_exponent, &prepared, hits, prims.clone()))
+        .collect();
+    let mut choice = HitPriceChoice {
+        hit_exponent: config.hit_exponents.as_slice()[0],
+        training_costs: [0.0; HitExponents::MAX],
+    };
+    let mut best = 0;
+    for (i, top) in tops.iter().enumerate() {
+        choice.training_costs[i] = top.training_cost;
+        if top.training_cost < tops[best].training_cost {
+            best = i;
+        }
+    }
+    choice.hit_exponent = config.hit_exponents.as_slice()[best];
+    let Some(mut top) = tops.into_iter().nth(best) else {
+        return Err(BuildError::InvalidConfig(
+            "no hit exponent to build with".to_string(),
+        ));
+    };
+    let root = top
+        .root
+        .take()
+        .map(|root| complete(root, &mut top.prims, top.unreached, config));
+    let order = top.prims.iter().map(|p| p.index).collect();
+    Ok((Bvh::from_build_tree(root.as_ref(), triangles, order)?, choice))
+}
+
+/// One candidate's tree top (see [`build_srdh_reported`]).
+struct Top {
+    root: Option<BuildNode>,
+    /// The primitives in this top's order.
+    prims: Vec<Prim>,
+    /// The placeholder leaves, to be replaced by SAH subtrees.
+    unreached: Vec<Unreached>,
+    /// `Σ_r C(root, r)` over the training rays.
+    training_cost: f64,
+}
+
+/// A subtree no training ray visits: triangles `start .. start + count` at
+/// `level`, to be built by the SAH with the parent's kernel.
+struct Unreached {
+    start: u32,
+    count: u32,
+    level: usize,
+    kernel: Kernel,
+}
+
+/// A subtree of a top, with the cost of the rays that entered it (past its
+/// box test).
+struct Shaped {
+    node: BuildNode,
+    cost_inside: f64,
+    unreached: Vec<Unreached>,
+}
+
+fn build_top(
+    config: &SrdhConfig,
+    hit_exponent: f64,
+    rays: &[PreparedRay],
+    hits: &AllHits,
+    mut prims: Vec<Prim>,
+) -> Top {
     let ctx = Context {
         config,
-        rays: &rays.par_iter().map(PreparedRay::new).collect::<Vec<_>>(),
+        hit_exponent,
+        rays,
         hits,
         position: (0..prims.len() as u32).map(AtomicU32::new).collect(),
     };
-    let root = if prims.is_empty() {
-        None
-    } else {
-        let (bounds, _) = bounds_of(&prims);
-        let root_rays = (0..rays.len() as u32)
-            .filter(|&r| crosses(&ctx.rays[r as usize], &bounds))
-            .collect();
-        Some(build_node(&ctx, &mut prims, 0, 1, root_rays, config.sah.kernel))
-    };
-    let order = prims.iter().map(|p| p.index).collect();
-    Ok(Bvh::from_build_tree(root.as_ref(), triangles, order)?)
+    if prims.is_empty() {
+        return Top {
+            root: None,
+            prims,
+            unreached: Vec::new(),
+            training_cost: 0.0,
+        };
+    }
+    let (bounds, _) = bounds_of(&prims);
+    let root_rays: Vec<u32> = (0..rays.len() as u32)
+        .filter(|&r| crosses(&rays[r as usize], &bounds))
+        .collect();
+    // Every traceable ray tests the root's box.
+    let root_tests = rays.iter().filter(|r| r.is_traceable()).count() as f64;
+    let shaped = build_node(&ctx, &mut prims, 0, 1, root_rays, config.sah.kernel);
+    Top {
+        root: Some(shaped.node),
+        prims,
+        unreached: shaped.unreached,
+        training_cost: f64::from(config.sah.traversal_cost) * root_tests + shaped.cost_inside,
+    }
+}
+
+/// Replace the placeholders of `root` by SAH subtrees over their triangles
+/// (in parallel: their ranges of `prims` are disjoint).
+fn complete(
+    mut root: BuildNode,
+    prims: &mut [Prim],
+    mut unreached: Vec<Unreached>,
+    config: &SrdhConfig,
+) -> BuildNode {
+    unreached.sort_by_key(|u| u.start);
+    let mut slices = Vec::with_capacity(unreached.len());
+    let mut rest = prims;
+    let mut offset = 0u32;
+    for u in &unreached {
+        let (_, tail) = rest.split_at_mut((u.start - offset) as usize);
+        let (mine, tail) = tail.split_at_mut(u.count as usize);
+        slices.push((u, mine));
+        rest = tail;
+        offset = u.start + u.count;
+    }
+    let mut built: Vec<(u32, Option<BuildNode>)> = slices
+        .into_par_iter()
+        .map(|(u, slice)| {
+            let sah_config = SahConfig {
+                kernel: u.kernel,
+                ..config.sah
+            };
+            (
+                u.start,
+                Some(sah::build_node(slice, u.start, u.level, &sah_config)),
+            )
+        })
+        .collect();
+    substitute(&mut root, &mut built);
+    root
+}
+
+/// Put each built subtree of `built` (sorted by start) where the placeholder
+/// leaf with its start is.
+fn substitute(node: &mut BuildNode, built: &mut [(u32, Option<BuildNode>)]) {
+    match node {
+        BuildNode::Leaf { start, .. } => {
+            if let Ok(i) = built.binary_search_by_key(start, |(s, _)| *s) {
+                if let Some(subtree) = built[i].1.take() {
+                    *node = subtree;
+                }
+            }
+        }
+        BuildNode::Inner { children, .. } => {
+            let [left, right] = &mut **children;
+            substitute(left, built);
+            substitute(right, built);
+        }
+    }
 }
 
 fn crosses(ray: &PreparedRay, b: &Aabb) -> bool {
@@ -428,7 +676,7 @@ fn price_splits(
         let hit_price: Vec<(f64, f64)> = (0..splits)
             .map(|i| {
                 let (nl, nr) = (f64::from(left_count[i]), f64::from(total - left_count[i]));
-                (nl.powf(config.hit_exponent), nr.powf(config.hit_exponent))
+                (nl.powf(ctx.hit_exponent), nr.powf(ctx.hit_exponent))
             })
             .collect();
         for &kernel in config.kernels.kernels() {
@@ -476,7 +724,8 @@ fn price_splits(
 }
 
 /// Sort a would-be leaf's triangles most-hit first (by the node's rays) and
-/// price it: the triangle tests its rays would make.
+/// price it: the triangle tests its rays would make, times `c_p` (without
+/// the SAH prior; see [`leaf_prior`]).
 fn price_leaf(ctx: &Context<'_>, prims: &mut [Prim], start: usize, rays: &[u32]) -> f64 {
     let end = start + prims.len();
     let mut frequency = vec![0u32; prims.len()];
@@ -509,11 +758,18 @@ fn price_leaf(ctx: &Context<'_>, prims: &mut [Prim], start: usize, rays: &[u32])
                 .unwrap_or(n)
         })
         .sum();
-    cp * tests as f64 + ctx.config.sah_weight * cp * n as f64
+    cp * tests as f64
+}
+
+/// The SAH prior's share of a leaf's price, on the scale of a split's
+/// [`Choice::cost`].
+fn leaf_prior(ctx: &Context<'_>, n: usize) -> f64 {
+    ctx.config.sah_weight * f64::from(ctx.config.sah.triangle_cost) * n as f64
 }
 
 /// Split `rays` (visiting and crossing the parent) into the rays that visit
-/// and cross each child under `kernel`.
+/// and cross each child under `kernel`; also how many visit each child
+/// (test its box), crossing it or not.
 fn route_rays(
     ctx: &Context<'_>,
     rays: &[u32],
@@ -521,8 +777,9 @@ fn route_rays(
     boxes: [&Aabb; 2],
     axis: Axis,
     kernel: Kernel,
-) -> [Vec<u32>; 2] {
+) -> ([Vec<u32>; 2], [usize; 2]) {
     let mut out = [Vec::new(), Vec::new()];
+    let mut box_tests = [0, 0];
     for &r in rays {
         let ray = &ctx.rays[r as usize];
         let (mut hit_left, mut hit_right) = (false, false);
@@ -537,12 +794,15 @@ fn route_rays(
         let skip_right = !right_first && hit_left;
         let visits = [!skip_left, !skip_right];
         for side in 0..2 {
-            if visits[side] && crosses(ray, boxes[side]) {
-                out[side].push(r);
+            if visits[side] {
+                box_tests[side] += 1;
+                if crosses(ray, boxes[side]) {
+                    out[side].push(r);
+                }
             }
         }
     }
-    out
+    (out, box_tests)
 }
 
 fn leaf(prims: &[Prim], start: u32, bounds: Aabb) -> BuildNode {
@@ -553,6 +813,8 @@ fn leaf(prims: &[Prim], start: u32, bounds: Aabb) -> BuildNode {
     }
 }
 
+/// Shape the subtree over `prims` (positions `start..`) for `rays`, the
+/// training rays that visit it and cross its box.
 fn build_node(
     ctx: &Context<'_>,
     prims: &mut [Prim],
@@ -560,22 +822,33 @@ fn build_node(
     level: usize,
     rays: Vec<u32>,
     inherited: Kernel,
-) -> BuildNode {
+) -> Shaped {
     let config = &ctx.config.sah;
-    if rays.is_empty() {
-        // No representative ray reaches this subtree: the SAH is all we know.
-        let sah_config = SahConfig {
-            kernel: inherited,
-            ..*config
-        };
-        return sah::build_node(prims, start, level, &sah_config);
-    }
     let (bounds, centroids) = bounds_of(prims);
     let n = prims.len();
+    let leaf_of = |cost_inside: f64, prims: &[Prim]| Shaped {
+        node: leaf(prims, start, bounds),
+        cost_inside,
+        unreached: Vec::new(),
+    };
+    if rays.is_empty() {
+        // No representative ray reaches this subtree: the SAH is all we know,
+        // and it is built only if this top wins.
+        return Shaped {
+            node: leaf(prims, start, bounds),
+            cost_inside: 0.0,
+            unreached: vec![Unreached {
+                start,
+                count: n as u32,
+                level,
+                kernel: inherited,
+            }],
+        };
+    }
     let fits = n <= config.max_leaf_size as usize;
     if n == 1 || level >= config.max_depth {
-        price_leaf(ctx, prims, start as usize, &rays);
-        return leaf(prims, start, bounds);
+        let tests = price_leaf(ctx, prims, start as usize, &rays);
+        return leaf_of(tests, prims);
     }
     // The same depth guarantee as the SAH build: with no slack left, halve.
     let balanced = levels_needed(n, config.max_leaf_size) >= config.max_depth - level;
@@ -587,7 +860,8 @@ fn build_node(
     let (mid, axis, kernel) = match choice {
         Some(choice) => {
             if fits {
-                let by_rays = price_leaf(ctx, prims, start as usize, &rays) <= choice.cost;
+                let tests = price_leaf(ctx, prims, start as usize, &rays);
+                let by_rays = tests + leaf_prior(ctx, n) <= choice.cost;
                 let by_sah = || {
                     sah::best_split(prims, &bounds, &centroids, config)
                         .is_none_or(|split| config.triangle_cost * n as f32 <= split.cost)
@@ -597,7 +871,7 @@ fn build_node(
                     LeafRule::Sah => by_sah(),
                 };
                 if leaf_is_cheaper {
-                    return leaf(prims, start, bounds);
+                    return leaf_of(tests, prims);
                 }
             }
             let b = choice.binning;
@@ -605,8 +879,8 @@ fn build_node(
             (mid, Axis::from_index(b.axis).unwrap_or(Axis::X), choice.kernel)
         }
         None if fits => {
-            price_leaf(ctx, prims, start as usize, &rays);
-            return leaf(prims, start, bounds);
+            let tests = price_leaf(ctx, prims, start as usize, &rays);
+            return leaf_of(tests, prims);
         }
         None => {
             let (mid, axis) = median_split(prims, &centroids);
@@ -618,7 +892,7 @@ fn build_node(
     let (left_bounds, _) = bounds_of(left);
     let (right_bounds, _) = bounds_of(right);
     let s = start as usize;
-    let [left_rays, right_rays] = route_rays(
+    let ([left_rays, right_rays], box_tests) = route_rays(
         ctx,
         &rays,
         [s..s + mid, s + mid..s + n],
@@ -639,10 +913,80 @@ fn build_node(
             build_node(ctx, right, right_start, level + 1, right_rays, kernel),
         )
     };
-    BuildNode::Inner {
-        bounds,
-        axis,
-        kernel,
-        children: Box::new([l, r]),
+    let cb = f64::from(config.traversal_cost);
+    let cost_inside = cb * (box_tests[0] + box_tests[1]) as f64 + l.cost_inside + r.cost_inside;
+    let mut unreached = l.unreached;
+    unreached.extend(r.unreached);
+    Shaped {
+        node: BuildNode::Inner {
+            bounds,
+            axis,
+            kernel,
+            children: Box::new([l.node, r.node]),
+        },
+        cost_inside,
+        unreached,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kernels::tests::scene;
+    use srdh_core::occluded_counted;
+
+    /// Box and triangle tests the traversal makes for `rays`.
+    fn traced_cost(bvh: &Bvh, rays: &[Ray]) -> f64 {
+        rays.iter()
+            .map(|r| {
+                let (_, s) = occluded_counted(&bvh.view(), r);
+                (s.nodes + s.triangles) as f64
+            })
+            .sum()
+    }
+
+    #[test]
+    fn each_top_is_priced_by_what_its_rays_pay_and_the_cheapest_is_kept() {
+        let (triangles, rays) = scene(3, 3000, 700);
+        let sah = crate::sah::build_sah(&triangles, &SahConfig::default()).unwrap();
+        let hits = AllHits::trace(&sah, &rays);
+        let build = |exponents: &[f64]| {
+            let config = SrdhConfig {
+                hit_exponents: HitExponents::new(exponents).unwrap(),
+                ..SrdhConfig::default()
+            };
+            build_srdh_reported(&triangles, &rays, &hits, &config).unwrap()
+        };
+        let exponents = [0.5, 0.9, 1.0];
+        let singles: Vec<(Bvh, HitPriceChoice)> = exponents.iter().map(|&e| build(&[e])).collect();
+        // The accounting is exact: a top's training cost is what the rays
+        // pay in the finished tree (under the build's kernels).
+        for (bvh, choice) in &singles {
+            assert_eq!(choice.training_costs[0], traced_cost(bvh, &rays));
+        }
+        let costs: Vec<f64> = singles.iter().map(|(_, c)| c.training_costs[0]).collect();
+        assert!(
+            costs.iter().any(|&c| c != costs[0]),
+            "the exponents must build different trees for this test to mean anything"
+        );
+        let (bvh, choice) = build(&exponents);
+        assert_eq!(choice.training_costs[..exponents.len()], costs[..]);
+        let best = (0..costs.len()).fold(0, |b, i| if costs[i] < costs[b] { i } else { b });
+        assert_eq!(choice.hit_exponent, exponents[best]);
+        assert!(
+            bvh.nodes() == singles[best].0.nodes(),
+            "the kept tree is that exponent's own"
+        );
+        assert_eq!(bvh.source_index(), singles[best].0.source_index());
+    }
+
+    #[test]
+    fn hit_exponents_take_one_to_four_values() {
+        assert!(HitExponents::new(&[]).is_none());
+        assert!(HitExponents::new(&[0.5; 5]).is_none());
+        let four = HitExponents::new(&[0.6, 0.7, 0.8, 1.0]).unwrap();
+        assert_eq!(four.as_slice(), &[0.6, 0.7, 0.8, 1.0]);
+        assert_eq!(four.to_string(), "0.6,0.7,0.8,1");
+        assert_eq!(HitExponents::DEFAULT.as_slice(), &[0.9, 1.0]);
     }
 }

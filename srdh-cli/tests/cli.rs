@@ -331,9 +331,13 @@ fn bad_options_and_outputs_are_one_line_errors() {
     for p in ["0", "1.5", "nan"] {
         fails(
             args!["bake", scene, "-o", x, "--hit-exponent", p],
-            &["hit_exponent is", "must be in (0, 1]"],
+            &["hit exponent", "must be in (0, 1]"],
         );
     }
+    fails(
+        args!["bake", scene, "-o", x, "--hit-exponent", "0.9,0.8,0.7,0.6,0.5"],
+        &["--hit-exponent takes 1 to 4 exponents, not 5"],
+    );
     fails(args!["bake", scene], &["--output"]);
     fails(args!["bake", "-o", x], &["<SCENE|--procedural"]);
     fails(

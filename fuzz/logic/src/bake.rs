@@ -280,7 +280,7 @@ impl BakeCase {
                 CostModel::Gated
             },
             sah_weight: pick(&WEIGHTS, self.sah_weight),
-            hit_exponent: SrdhConfig::default().hit_exponent,
+            hit_exponents: SrdhConfig::default().hit_exponents,
             leaf_rule: if self.flags & flags::RAY_LEAVES != 0 {
                 LeafRule::Rays
             } else {
@@ -399,7 +399,7 @@ pub fn bake(data: &[u8]) {
     };
     if let Some(bvh) = expect_tree(
         "srdh_stage",
-        bake::srdh_stage(&scene, train, &hits, &config),
+        bake::srdh_stage(&scene, train, &hits, &config).map(|(bvh, _)| bvh),
         srdh_valid,
     ) {
         check_tree(&bvh, &soup, &rays);

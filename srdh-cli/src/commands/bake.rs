@@ -6,7 +6,7 @@ use srdh_build::atomic::remove_stale_temporaries;
 use srdh_build::bake::{bake_timed, BakeConfig, Method};
 use srdh_build::blob::{check_fits, write_blob};
 use srdh_build::sah::SahConfig;
-use srdh_build::srdh::{CostModel, KernelSet, LeafRule, SrdhConfig};
+use srdh_build::srdh::{CostModel, HitExponents, KernelSet, LeafRule, SrdhConfig};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -44,7 +44,7 @@ impl From<KernelsArg> for KernelSet {
 }
 
 /// Build parameters shared by `bake` and `bench`.
-#[derive(clap::Args, Clone, Copy)]
+#[derive(clap::Args, Clone)]
 pub struct BuildArgs {
     /// SAH bins per axis.
     #[arg(long, default_value_t = SahConfig::default().bins)]
@@ -60,8 +60,17 @@ pub struct BuildArgs {
     pub cost_model: CostModelArg,
     /// With the gated model, a ray that hits inside a candidate child of n
     /// triangles pays n^P instead of n (0 < P <= 1; 1 is the paper's price).
-    #[arg(long, value_name = "P", default_value_t = SrdhConfig::default().hit_exponent)]
-    pub hit_exponent: f64,
+    /// Up to four, comma-separated: the build shapes a tree top for each and
+    /// keeps the one whose training rays cost least.
+    #[arg(
+        long,
+        value_name = "P[,P...]",
+        value_delimiter = ',',
+        num_args = 1,
+        default_value = "0.9,1",
+        allow_negative_numbers = true
+    )]
+    pub hit_exponent: Vec<f64>,
     /// The SRDH build's leaf criterion.
     #[arg(long, value_enum, default_value_t = LeafRuleArg::Sah)]
     pub leaf_rule: LeafRuleArg,
@@ -86,8 +95,15 @@ pub enum CostModelArg {
 }
 
 impl BuildArgs {
-    pub fn srdh_config(&self, kernels: KernelSet) -> SrdhConfig {
-        SrdhConfig {
+    pub fn srdh_config(&self, kernels: KernelSet) -> anyhow::Result<SrdhConfig> {
+        let hit_exponents = HitExponents::new(&self.hit_exponent).with_context(|| {
+            format!(
+                "--hit-exponent takes 1 to {} exponents, not {}",
+                HitExponents::MAX,
+                self.hit_exponent.len()
+            )
+        })?;
+        Ok(SrdhConfig {
             sah: SahConfig {
                 bins: self.bins,
                 max_leaf_size: self.max_leaf,
@@ -95,7 +111,7 @@ impl BuildArgs {
             },
             kernels,
             sah_weight: self.sah_weight,
-            hit_exponent: self.hit_exponent,
+            hit_exponents,
             cost_model: match self.cost_model {
                 CostModelArg::Gated => CostModel::Gated,
                 CostModelArg::Literal => CostModel::Literal,
@@ -104,7 +120,7 @@ impl BuildArgs {
                 LeafRuleArg::Rays => LeafRule::Rays,
                 LeafRuleArg::Sah => LeafRule::Sah,
             },
-        }
+        })
     }
 }
 
@@ -145,7 +161,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         },
         train_res: args.train_res,
         kernels: args.kernels.into(),
-        srdh: args.build.srdh_config(args.kernels.into()),
+        srdh: args.build.srdh_config(args.kernels.into())?,
         ..BakeConfig::default()
     };
     // Fail now rather than after the build if even the smallest tree with
@@ -196,6 +212,12 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             },
             times.final_s
         ));
+        if let Some(exponent) = times.hit_exponent {
+            stages.push_str(&format!(
+                " (hit exponent {exponent} kept of {})",
+                config.srdh.hit_exponents
+            ));
+        }
     }
     println!("{stages}");
     Ok(())

@@ -85,7 +85,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         train_res: args.train_res,
         test_res: args.test_res,
         test_rays: args.test_rays.as_deref().map(read_rays).transpose()?,
-        srdh: args.build.srdh_config(KernelSet::All),
+        srdh: args.build.srdh_config(KernelSet::All)?,
         timed_passes: args.passes,
         kernel_passes: args.kernel_passes,
         perfect: !args.no_perfect,
