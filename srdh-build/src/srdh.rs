@@ -328,28 +328,34 @@ pub fn build_srdh_reported(
     }
     let prims = sah::prepare(triangles, &config.sah)?;
     let prepared: Vec<PreparedRay> = rays.par_iter().map(PreparedRay::new).collect();
-    let tops: Vec<Top> = config
-        .hit_exponents
-        .as_slice()
+    let exponents = config.hit_exponents.as_slice();
+    let tops: Vec<Top> = exponents
         .par_iter()
         .map(|&hit_exponent| build_top(config, hit_exponent, &prepared, hits, prims.clone()))
         .collect();
-    let mut choice = HitPriceChoice {
-        hit_exponent: config.hit_exponents.as_slice()[0],
-        training_costs: [0.0; HitExponents::MAX],
-    };
-    let mut best = 0;
-    for (i, top) in tops.iter().enumerate() {
-        choice.training_costs[i] = top.training_cost;
-        if top.training_cost < tops[best].training_cost {
-            best = i;
-        }
+    let mut training_costs = [0.0; HitExponents::MAX];
+    for (slot, top) in training_costs.iter_mut().zip(&tops) {
+        *slot = top.training_cost;
     }
-    choice.hit_exponent = config.hit_exponents.as_slice()[best];
-    let Some(mut top) = tops.into_iter().nth(best) else {
+    // The cheapest, the first of equals; `HitExponents` is never empty.
+    let Some((mut top, hit_exponent)) =
+        tops.into_iter()
+            .zip(exponents.iter().copied())
+            .reduce(|best, next| {
+                if next.0.training_cost < best.0.training_cost {
+                    next
+                } else {
+                    best
+                }
+            })
+    else {
         return Err(BuildError::InvalidConfig(
             "no hit exponent to build with".to_string(),
         ));
+    };
+    let choice = HitPriceChoice {
+        hit_exponent,
+        training_costs,
     };
     let root = top
         .root
