@@ -67,6 +67,8 @@ pub struct BuildArgs {
         value_name = "P[,P...]",
         value_delimiter = ',',
         num_args = 1,
+        // `HitExponents::DEFAULT`, spelled as it is typed (the test below
+        // holds the two together).
         default_value = "0.9,1",
         allow_negative_numbers = true
     )]
@@ -221,4 +223,25 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     }
     println!("{stages}");
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct OnlyBuildArgs {
+        #[command(flatten)]
+        build: BuildArgs,
+    }
+
+    #[test]
+    fn build_flags_default_to_the_library_defaults() {
+        let parsed = OnlyBuildArgs::try_parse_from(["srdh"]).unwrap();
+        assert_eq!(
+            parsed.build.srdh_config(KernelSet::All).unwrap(),
+            SrdhConfig::default()
+        );
+    }
 }
