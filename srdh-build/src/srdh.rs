@@ -329,9 +329,14 @@ pub fn build_srdh_reported(
     let prims = sah::prepare(triangles, &config.sah)?;
     let prepared: Vec<PreparedRay> = rays.par_iter().map(PreparedRay::new).collect();
     let exponents = config.hit_exponents.as_slice();
-    let tops: Vec<Top> = exponents
-        .par_iter()
-        .map(|&hit_exponent| build_top(config, hit_exponent, &prepared, hits, prims.clone()))
+    // Each top reorders its own copy of the primitives; the last takes the
+    // original.
+    let mut copies: Vec<Vec<Prim>> = (1..exponents.len()).map(|_| prims.clone()).collect();
+    copies.push(prims);
+    let tops: Vec<Top> = copies
+        .into_par_iter()
+        .zip(exponents)
+        .map(|(prims, &hit_exponent)| build_top(config, hit_exponent, &prepared, hits, prims))
         .collect();
     let mut training_costs = [0.0; HitExponents::MAX];
     for (slot, top) in training_costs.iter_mut().zip(&tops) {
