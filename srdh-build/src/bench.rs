@@ -73,6 +73,18 @@ pub struct Stages {
     pub srdh_all_s: f64,
 }
 
+/// The hit price exponent each SRDH build kept (see
+/// [`crate::srdh::build_srdh_reported`]).
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct KeptHitExponents {
+    /// `srdh-lr`.
+    pub srdh_lr: f64,
+    /// `srdh-all`.
+    pub srdh_all: f64,
+    /// `srdh-perfect`, when it was built.
+    pub srdh_perfect: Option<f64>,
+}
+
 /// One method's results on the test rays.
 #[derive(Clone, Debug, Serialize)]
 pub struct MethodResult {
@@ -113,6 +125,8 @@ pub struct BenchReport {
     pub methods: Vec<MethodResult>,
     /// Seconds per stage.
     pub stages: Stages,
+    /// The hit price each SRDH build kept.
+    pub hit_exponents_kept: KeptHitExponents,
 }
 
 impl BenchReport {
@@ -268,23 +282,26 @@ pub fn run_bench(
         bvh: ordered,
         build_s: preprocessing + ordered_s,
     });
-    let srdh = |rays: &[Ray], hits: &AllHits, set: KernelSet| {
-        srdh_stage(scene, rays, hits, &bake(set)).map(|(bvh, _)| bvh)
-    };
+    let mut kept = KeptHitExponents::default();
+    let srdh = |rays: &[Ray], hits: &AllHits, set: KernelSet| srdh_stage(scene, rays, hits, &bake(set));
     progress.stage("SRDH build (lr kernels)");
     let (lr, srdh_lr_s) = timed(|| srdh(&train, &hits, KernelSet::Lr));
     stages.srdh_lr_s = srdh_lr_s;
+    let (lr, choice) = lr?;
+    kept.srdh_lr = choice.hit_exponent;
     candidates.push(Candidate {
         name: "srdh-lr",
-        bvh: lr?,
+        bvh: lr,
         build_s: preprocessing + srdh_lr_s,
     });
     progress.stage("SRDH build (all kernels)");
     let (all, srdh_all_s) = timed(|| srdh(&train, &hits, KernelSet::All));
     stages.srdh_all_s = srdh_all_s;
+    let (all, choice) = all?;
+    kept.srdh_all = choice.hit_exponent;
     candidates.push(Candidate {
         name: "srdh-all",
-        bvh: all?,
+        bvh: all,
         build_s: preprocessing + srdh_all_s,
     });
     if config.perfect {
@@ -293,9 +310,11 @@ pub fn run_bench(
             let test_hits = AllHits::trace(&sah, &test_rays);
             srdh(&test_rays, &test_hits, KernelSet::All)
         });
+        let (perfect, choice) = perfect?;
+        kept.srdh_perfect = Some(choice.hit_exponent);
         candidates.push(Candidate {
             name: "srdh-perfect",
-            bvh: perfect?,
+            bvh: perfect,
             build_s: sah_s + perfect_s,
         });
     }
@@ -349,6 +368,7 @@ pub fn run_bench(
         occluded_fraction: reference_counts.occluded_fraction(),
         methods,
         stages,
+        hit_exponents_kept: kept,
     })
 }
 

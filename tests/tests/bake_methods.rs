@@ -81,6 +81,15 @@ fn bench_report_has_the_documented_schema() {
             assert!(m["mrays_per_s"].as_f64().unwrap() > 0.0);
         }
     }
+    // Which hit price each SRDH build kept: one of those it was given.
+    let offered = config.srdh.hit_exponents;
+    for key in ["srdh_lr", "srdh_all", "srdh_perfect"] {
+        let kept = json["hit_exponents_kept"][key].as_f64();
+        assert!(
+            kept.is_some_and(|e| offered.as_slice().contains(&e)),
+            "hit_exponents_kept.{key} is {kept:?}"
+        );
+    }
     // Every method answered every test ray alike (run_bench checks), and the
     // oracle bounds every kernel assignment of the SAH tree from below.
     let nodes = |name: &str| report.method(name).unwrap().nodes_per_ray;

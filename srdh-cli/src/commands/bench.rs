@@ -155,5 +155,13 @@ pub fn print_report(report: &BenchReport, train_res: u32) {
         all,
         all / s.sah_s
     );
+    let kept = &report.hit_exponents_kept;
+    println!(
+        "hit exponent kept: srdh-lr {}, srdh-all {}{}",
+        kept.srdh_lr,
+        kept.srdh_all,
+        kept.srdh_perfect
+            .map_or(String::new(), |e| format!(", srdh-perfect {e}"))
+    );
     println!("cost = box tests + triangle tests per ray; \"vs best\" compares with the cheapest fixed-order SAH baseline");
 }
