@@ -182,15 +182,6 @@ impl HitExponents {
         })
     }
 
-    /// One exponent.
-    #[must_use]
-    pub fn single(value: f64) -> HitExponents {
-        HitExponents {
-            values: [value, 0.0, 0.0, 0.0],
-            len: 1,
-        }
-    }
-
     /// The exponents, in order.
     #[must_use]
     pub fn as_slice(&self) -> &[f64] {
