@@ -55,6 +55,23 @@
 //!   leaf's price, the triangle tests its rays would make with its triangles
 //!   sorted most-hit first, is no more than the best split's. Leaf triangles
 //!   are stored in that order.
+//! - **Looking ahead where it is cheap:** the one-level estimate prices a
+//!   child by its triangle count, not by the subtree the build will make of
+//!   it. At a node of at most 64 triangles that 64 or more training rays
+//!   visit, the eight cheapest (split, kernel) candidates by the estimate are
+//!   each built out greedily and the one whose rays cost least, counted
+//!   exactly, is kept ([`LookAhead`]); this never raises the training cost.
+//!   On cornell_box's 36 triangles the greedy root choice led to one of two
+//!   trees, about −10% and −18% against the best fixed SAH order, by the
+//!   draw of the training set (srdh-all over seven training sets, 12×12 to
+//!   20×20: mean −11.8%, spread 8.6 points); looking ahead finds the better
+//!   one from every set (−18.6%, spread 0.2). Larger scenes have few such
+//!   nodes: on the other six shared scenes no figure of those seven sets
+//!   moves by more than 0.3 points, and the build takes as long. Looking
+//!   ahead at nodes of up to 64 triangles with no floor on the rays, or of
+//!   up to 256 with 32 rays, took sibenik's SRDH stage from 1.6× to 4.0× and
+//!   2.0× its SAH build for at most 0.6 points; four candidates miss
+//!   cornell_box's better tree for `all`.
 //! - **Kernel axis:** the build prices front-to-back and back-to-front on the
 //!   split axis, as the paper does; the bottom-up kernel choice that follows
 //!   ([`crate::kernels::choose_kernels`]) may move them to any axis. Pricing
@@ -147,6 +164,39 @@ pub struct SrdhConfig {
     pub hit_exponents: HitExponents,
     /// When a node that fits in a leaf becomes one.
     pub leaf_rule: LeafRule,
+    /// Where the greedy choice looks one level further.
+    pub look_ahead: LookAhead,
+}
+
+/// Where and how far the SRDH build looks past the one-level estimate: at a
+/// node of at most `max_triangles` triangles that at least `min_rays`
+/// training rays visit, the `candidates` cheapest splits by the estimate are
+/// each built out (greedily) and the one whose training rays cost least,
+/// counted exactly, is kept. Such nodes are cheap to build out and their
+/// rays say much about them.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct LookAhead {
+    /// Splits built out per node; 1 is the plain greedy choice.
+    pub candidates: usize,
+    /// Only at nodes of at most this many triangles.
+    pub max_triangles: usize,
+    /// Only at nodes at least this many training rays visit.
+    pub min_rays: usize,
+}
+
+impl LookAhead {
+    /// Eight candidates at nodes of at most 64 triangles and 64 rays or more.
+    pub const DEFAULT: LookAhead = LookAhead {
+        candidates: 8,
+        max_triangles: 64,
+        min_rays: 64,
+    };
+
+    /// Whether a node of `triangles` triangles and `rays` visiting rays looks
+    /// ahead.
+    fn applies(&self, triangles: usize, rays: usize) -> bool {
+        self.candidates > 1 && triangles <= self.max_triangles && rays >= self.min_rays
+    }
 }
 
 /// The hit prices an SRDH build tries: one to [`HitExponents::MAX`]
@@ -220,6 +270,7 @@ impl Default for SrdhConfig {
             sah_weight: 4.0,
             hit_exponents: HitExponents::DEFAULT,
             leaf_rule: LeafRule::Sah,
+            look_ahead: LookAhead::DEFAULT,
         }
     }
 }
@@ -306,6 +357,11 @@ pub fn build_srdh_reported(
             "sah_weight is {}, must be finite and non-negative",
             config.sah_weight
         )));
+    }
+    if config.look_ahead.candidates == 0 {
+        return Err(BuildError::InvalidConfig(
+            "look_ahead.candidates is 0, must be at least 1 (1 is the plain greedy choice)".to_string(),
+        ));
     }
     if let Some(bad) = config
         .hit_exponents
@@ -417,7 +473,7 @@ fn build_top(
         .collect();
     // Every traceable ray tests the root's box.
     let root_tests = rays.iter().filter(|r| r.is_traceable()).count() as f64;
-    let shaped = build_node(&ctx, &mut prims, 0, 1, root_rays, config.sah.kernel);
+    let shaped = build_node(&ctx, &mut prims, 0, 1, root_rays, config.sah.kernel, true);
     Top {
         root: Some(shaped.node),
         prims,
@@ -573,18 +629,37 @@ struct RaySplitFacts {
     highest_hit_end: usize,
 }
 
+/// The `keep` cheapest candidates, cheapest first (the first found of
+/// equals first).
+struct Cheapest {
+    keep: usize,
+    choices: Vec<Choice>,
+}
+
+impl Cheapest {
+    fn offer(&mut self, choice: Choice) {
+        let at = self.choices.partition_point(|c| c.cost <= choice.cost);
+        if at < self.keep {
+            self.choices.insert(at, choice);
+            self.choices.truncate(self.keep);
+        }
+    }
+}
+
+/// The `keep` cheapest (split, kernel) candidates of the node, cheapest
+/// first; empty when its centroids cannot be binned.
 fn price_splits(
     ctx: &Context<'_>,
     prims: &[Prim],
     start: usize,
     rays: &[u32],
-    bounds: &Aabb,
-    centroids: &Aabb,
-) -> Option<Choice> {
+    (bounds, centroids): (&Aabb, &Aabb),
+    keep: usize,
+) -> Vec<Choice> {
     let config = ctx.config;
     let binnings = [0, 1, 2].map(|axis| Binning::new(centroids, axis, config.sah.bins));
     if binnings.iter().all(Option::is_none) {
-        return None;
+        return Vec::new();
     }
     let bins = Bins::of(prims, &binnings);
     let (cb, cp) = (
@@ -593,7 +668,10 @@ fn price_splits(
     );
     let parent_area = f64::from(bounds.half_area()).max(f64::MIN_POSITIVE);
     let end = start + prims.len();
-    let mut best: Option<Choice> = None;
+    let mut best = Cheapest {
+        keep,
+        choices: Vec::with_capacity(keep + 1),
+    };
     for binning in binnings.iter().flatten() {
         let row = &bins.per_axis[binning.axis][..binning.bins];
         let splits = row.len() - 1;
@@ -710,19 +788,16 @@ fn price_splits(
                     + cp * (nl * f64::from(left_box[i].half_area())
                         + nr * f64::from(right_box[i].half_area()))
                         / parent_area;
-                let cost = rays_cost + config.sah_weight * sah_cost;
-                if best.is_none_or(|b| cost < b.cost) {
-                    best = Some(Choice {
-                        binning: *binning,
-                        last_left_bin: i,
-                        kernel,
-                        cost,
-                    });
-                }
+                best.offer(Choice {
+                    binning: *binning,
+                    last_left_bin: i,
+                    kernel,
+                    cost: rays_cost + config.sah_weight * sah_cost,
+                });
             }
         }
     }
-    best
+    best.choices
 }
 
 /// Sort a would-be leaf's triangles most-hit first (by the node's rays) and
@@ -816,7 +891,9 @@ fn leaf(prims: &[Prim], start: u32, bounds: Aabb) -> BuildNode {
 }
 
 /// Shape the subtree over `prims` (positions `start..`) for `rays`, the
-/// training rays that visit it and cross its box.
+/// training rays that visit it and cross its box. `look_ahead`: whether
+/// this subtree's nodes may look ahead (not while a candidate of an
+/// ancestor's look-ahead is being priced).
 fn build_node(
     ctx: &Context<'_>,
     prims: &mut [Prim],
@@ -824,6 +901,7 @@ fn build_node(
     level: usize,
     rays: Vec<u32>,
     inherited: Kernel,
+    look_ahead: bool,
 ) -> Shaped {
     let config = &ctx.config.sah;
     let (bounds, centroids) = bounds_of(prims);
@@ -854,12 +932,18 @@ fn build_node(
     }
     // The same depth guarantee as the SAH build: with no slack left, halve.
     let balanced = levels_needed(n, config.max_leaf_size) >= config.max_depth - level;
-    let choice = if balanced {
-        None
+    let looks_here = look_ahead && ctx.config.look_ahead.applies(n, rays.len());
+    let candidates = if balanced {
+        Vec::new()
     } else {
-        price_splits(ctx, prims, start as usize, &rays, &bounds, &centroids)
+        let keep = if looks_here {
+            ctx.config.look_ahead.candidates
+        } else {
+            1
+        };
+        price_splits(ctx, prims, start as usize, &rays, (&bounds, &centroids), keep)
     };
-    let (mid, axis, kernel) = match choice {
+    let chosen = match candidates.first().copied() {
         Some(choice) => {
             if fits {
                 let tests = price_leaf(ctx, prims, start as usize, &rays);
@@ -876,9 +960,12 @@ fn build_node(
                     return leaf_of(tests, prims);
                 }
             }
-            let b = choice.binning;
-            let mid = partition(prims, |p| b.bin(p.centroid()) <= choice.last_left_bin);
-            (mid, Axis::from_index(b.axis).unwrap_or(Axis::X), choice.kernel)
+            let choice = if candidates.len() > 1 {
+                cheapest_built(ctx, prims, (start, bounds), level, &rays, &candidates)
+            } else {
+                choice
+            };
+            choice.apply(prims)
         }
         None if fits => {
             let tests = price_leaf(ctx, prims, start as usize, &rays);
@@ -886,9 +973,79 @@ fn build_node(
         }
         None => {
             let (mid, axis) = median_split(prims, &centroids);
-            (mid, axis, inherited)
+            Split {
+                mid,
+                axis,
+                kernel: inherited,
+            }
         }
     };
+    split(ctx, prims, (start, bounds), level, &rays, chosen, look_ahead)
+}
+
+/// A partition of a node's primitives and the kernel that orders it.
+#[derive(Clone, Copy)]
+struct Split {
+    /// Primitives `..mid` go left.
+    mid: usize,
+    axis: Axis,
+    kernel: Kernel,
+}
+
+impl Choice {
+    /// Partition `prims` by this choice.
+    fn apply(&self, prims: &mut [Prim]) -> Split {
+        let b = self.binning;
+        Split {
+            mid: partition(prims, |p| b.bin(p.centroid()) <= self.last_left_bin),
+            axis: Axis::from_index(b.axis).unwrap_or(Axis::X),
+            kernel: self.kernel,
+        }
+    }
+}
+
+/// Of `candidates`, the one whose subtree, built greedily on a copy of
+/// `prims`, costs the node's training rays least, counted exactly (the
+/// first of equals). The one-level estimate misjudges where the child
+/// subtrees' own splits decide the cost: on cornell_box's 36 triangles the
+/// greedy root split led to one of two trees, −10% or −18% against the best
+/// fixed SAH order, nearly by the draw of the training set.
+fn cheapest_built(
+    ctx: &Context<'_>,
+    prims: &[Prim],
+    (start, bounds): (u32, Aabb),
+    level: usize,
+    rays: &[u32],
+    candidates: &[Choice],
+) -> Choice {
+    let mut best = (f64::INFINITY, candidates[0]);
+    for candidate in candidates {
+        let mut scratch = prims.to_vec();
+        let split_of = candidate.apply(&mut scratch);
+        let cost = split(ctx, &mut scratch, (start, bounds), level, rays, split_of, false).cost_inside;
+        if cost < best.0 {
+            best = (cost, *candidate);
+        }
+    }
+    // The candidates moved this range's triangles; point back at `prims`.
+    ctx.record_positions(prims, start);
+    best.1
+}
+
+/// Make the node over `prims` (positions `start..`, box `bounds`, already
+/// partitioned as `split` says) inner: route its rays and shape both
+/// children.
+fn split(
+    ctx: &Context<'_>,
+    prims: &mut [Prim],
+    (start, bounds): (u32, Aabb),
+    level: usize,
+    rays: &[u32],
+    Split { mid, axis, kernel }: Split,
+    look_ahead: bool,
+) -> Shaped {
+    let config = &ctx.config.sah;
+    let n = prims.len();
     ctx.record_positions(prims, start);
     let (left, right) = prims.split_at_mut(mid);
     let (left_bounds, _) = bounds_of(left);
@@ -896,23 +1053,22 @@ fn build_node(
     let s = start as usize;
     let ([left_rays, right_rays], box_tests) = route_rays(
         ctx,
-        &rays,
+        rays,
         [s..s + mid, s + mid..s + n],
         [&left_bounds, &right_bounds],
         axis,
         kernel,
     );
-    drop(rays);
     let right_start = start + mid as u32;
     let (l, r) = if n > PARALLEL_THRESHOLD {
         rayon::join(
-            || build_node(ctx, left, start, level + 1, left_rays, kernel),
-            || build_node(ctx, right, right_start, level + 1, right_rays, kernel),
+            || build_node(ctx, left, start, level + 1, left_rays, kernel, look_ahead),
+            || build_node(ctx, right, right_start, level + 1, right_rays, kernel, look_ahead),
         )
     } else {
         (
-            build_node(ctx, left, start, level + 1, left_rays, kernel),
-            build_node(ctx, right, right_start, level + 1, right_rays, kernel),
+            build_node(ctx, left, start, level + 1, left_rays, kernel, look_ahead),
+            build_node(ctx, right, right_start, level + 1, right_rays, kernel, look_ahead),
         )
     };
     let cb = f64::from(config.traversal_cost);
@@ -980,6 +1136,49 @@ mod tests {
             "the kept tree is that exponent's own"
         );
         assert_eq!(bvh.source_index(), singles[best].0.source_index());
+    }
+
+    /// Building out the cheapest candidates and keeping the one its rays
+    /// find cheapest can only lower the training cost: the plain greedy
+    /// choice is among the candidates, and below a node the same holds by
+    /// induction. It must also lower it somewhere, or nothing was tested.
+    #[test]
+    fn looking_ahead_never_costs_the_training_rays_more() {
+        let mut lowered = 0;
+        for seed in 0..12 {
+            let (triangles, rays) = scene(seed, 24 + 4 * seed as usize, 300);
+            let sah = crate::sah::build_sah(&triangles, &SahConfig::default()).unwrap();
+            let hits = AllHits::trace(&sah, &rays);
+            let cost = |candidates: usize| {
+                let config = SrdhConfig {
+                    look_ahead: LookAhead {
+                        candidates,
+                        ..LookAhead::DEFAULT
+                    },
+                    ..SrdhConfig::default()
+                };
+                let (bvh, choice) = build_srdh_reported(&triangles, &rays, &hits, &config).unwrap();
+                let best = choice.training_costs[..2]
+                    .iter()
+                    .copied()
+                    .fold(f64::INFINITY, f64::min);
+                assert_eq!(best, traced_cost(&bvh, &rays), "seed {seed}: the kept top's cost");
+                best
+            };
+            let greedy = cost(1);
+            for candidates in [2, 8] {
+                let looked = cost(candidates);
+                assert!(
+                    looked <= greedy,
+                    "seed {seed}, {candidates} candidates: {looked} > greedy {greedy}"
+                );
+                lowered += usize::from(looked < greedy);
+            }
+        }
+        assert!(
+            lowered >= 4,
+            "look-ahead lowered the training cost {lowered} times"
+        );
     }
 
     #[test]

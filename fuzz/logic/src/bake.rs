@@ -8,7 +8,7 @@ use srdh_build::bake::{self, BakeConfig, Method};
 use srdh_build::blob::encode_blob;
 use srdh_build::sah::{build_sah, BuildError, SahConfig, MAX_BINS};
 use srdh_build::scene::{Camera, Light, Scene};
-use srdh_build::srdh::{build_srdh, CostModel, KernelSet, LeafRule, SrdhConfig};
+use srdh_build::srdh::{build_srdh, CostModel, KernelSet, LeafRule, LookAhead, SrdhConfig};
 use srdh_build::tree::Bvh;
 use srdh_core::{BvhView, Kernel, PreparedRay, Ray, Triangle, MAX_DEPTH, MAX_LEAF_TRIANGLES};
 
@@ -120,10 +120,12 @@ pub mod flags {
 /// triangles on the grid, rays.
 ///
 /// Byte layout: `bins leaf depth traversal_cost triangle_cost sah_weight
-/// flags scale train n`, then `n % 65` triangles of nine coordinates (`i8`,
+/// flags scale train look n`, then `n % 65` triangles of nine coordinates (`i8`,
 /// or little-endian `i16` with [`flags::WIDE`]), then rays ([`RayCase`])
 /// until the input ends (at most 64). Coordinates are multiplied by the
-/// scale; the first `train % (rays + 1)` rays train the SRDH build.
+/// scale; the first `train % (rays + 1)` rays train the SRDH build. `look`
+/// sets the SRDH build's look-ahead: bits 0–2 its candidates minus one,
+/// bits 3–7 its fewest rays (its largest node is the default, 64).
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct BakeCase {
     pub bins: u8,
@@ -135,6 +137,7 @@ pub struct BakeCase {
     pub flags: u8,
     pub scale: u8,
     pub train: u8,
+    pub look: u8,
     pub triangles: Vec<[i16; 9]>,
     pub rays: Vec<RayCase>,
 }
@@ -170,6 +173,7 @@ impl BakeCase {
             flags: r.u8(),
             scale: r.u8(),
             train: r.u8(),
+            look: r.u8(),
             ..BakeCase::default()
         };
         let n = r.u8() % (MAX_TRIANGLES + 1);
@@ -216,6 +220,7 @@ impl BakeCase {
             self.flags,
             self.scale,
             self.train,
+            self.look,
             self.triangles.len() as u8,
         ];
         for t in &self.triangles {
@@ -281,6 +286,11 @@ impl BakeCase {
             },
             sah_weight: pick(&WEIGHTS, self.sah_weight),
             hit_exponents: SrdhConfig::default().hit_exponents,
+            look_ahead: LookAhead {
+                candidates: 1 + usize::from(self.look & 0b111),
+                min_rays: usize::from(self.look >> 3),
+                ..LookAhead::DEFAULT
+            },
             leaf_rule: if self.flags & flags::RAY_LEAVES != 0 {
                 LeafRule::Rays
             } else {

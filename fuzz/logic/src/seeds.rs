@@ -226,6 +226,7 @@ fn bake_seeds() -> Vec<(&'static str, BakeCase)> {
         leaf: 0,  // 1
         depth: 0, // MAX_DEPTH
         train: 255,
+        look: 7, // eight candidates wherever a ray visits
         ..BakeCase::default()
     };
     // Parallel squares z = 0, 2, 4, 6 of side 4.

@@ -6,7 +6,7 @@ use srdh_build::atomic::remove_stale_temporaries;
 use srdh_build::bake::{bake_timed, BakeConfig, Method};
 use srdh_build::blob::{check_fits, write_blob};
 use srdh_build::sah::SahConfig;
-use srdh_build::srdh::{CostModel, HitExponents, KernelSet, LeafRule, SrdhConfig};
+use srdh_build::srdh::{CostModel, HitExponents, KernelSet, LeafRule, LookAhead, SrdhConfig};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -76,6 +76,16 @@ pub struct BuildArgs {
     /// The SRDH build's leaf criterion.
     #[arg(long, value_enum, default_value_t = LeafRuleArg::Sah)]
     pub leaf_rule: LeafRuleArg,
+    /// At SRDH nodes of at most 64 triangles that 64 or more training rays
+    /// visit, build out this many of the cheapest splits and keep the one
+    /// whose training rays cost least (1: the plain greedy choice).
+    #[arg(
+        long,
+        value_name = "K",
+        default_value_t = LookAhead::DEFAULT.candidates as u32,
+        value_parser = clap::value_parser!(u32).range(1..=64)
+    )]
+    pub look_ahead: u32,
 }
 
 /// The SRDH build's leaf criterion.
@@ -121,6 +131,10 @@ impl BuildArgs {
             leaf_rule: match self.leaf_rule {
                 LeafRuleArg::Rays => LeafRule::Rays,
                 LeafRuleArg::Sah => LeafRule::Sah,
+            },
+            look_ahead: LookAhead {
+                candidates: self.look_ahead as usize,
+                ..LookAhead::DEFAULT
             },
         })
     }
