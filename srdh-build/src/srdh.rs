@@ -168,12 +168,12 @@ pub struct SrdhConfig {
     pub look_ahead: LookAhead,
 }
 
-/// Where and how far the SRDH build looks past the one-level estimate: at a
-/// node of at most `max_triangles` triangles that at least `min_rays`
-/// training rays visit, the `candidates` cheapest splits by the estimate are
-/// each built out (greedily) and the one whose training rays cost least,
-/// counted exactly, is kept. Such nodes are cheap to build out and their
-/// rays say much about them.
+/// Where and how far the SRDH build looks past the one-level estimate: at
+/// the topmost nodes of at most `max_triangles` triangles that at least
+/// `min_rays` training rays visit, the `candidates` cheapest splits by the
+/// estimate are each built out greedily, and the subtree whose training rays
+/// cost least, counted exactly, is kept. Such nodes are cheap to build out
+/// and their rays say much about them.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct LookAhead {
     /// Splits built out per node; 1 is the plain greedy choice.
@@ -892,8 +892,7 @@ fn leaf(prims: &[Prim], start: u32, bounds: Aabb) -> BuildNode {
 
 /// Shape the subtree over `prims` (positions `start..`) for `rays`, the
 /// training rays that visit it and cross its box. `look_ahead`: whether
-/// this subtree's nodes may look ahead (not while a candidate of an
-/// ancestor's look-ahead is being priced).
+/// this subtree's nodes may look ahead (not below a node that did).
 fn build_node(
     ctx: &Context<'_>,
     prims: &mut [Prim],
@@ -960,11 +959,11 @@ fn build_node(
                     return leaf_of(tests, prims);
                 }
             }
-            let choice = if candidates.len() > 1 {
-                cheapest_built(ctx, prims, (start, bounds), level, &rays, &candidates)
-            } else {
-                choice
-            };
+            if let [first, others @ ..] = &candidates[..] {
+                if !others.is_empty() {
+                    return cheapest_built(ctx, prims, (start, bounds), level, &rays, (first, others));
+                }
+            }
             choice.apply(prims)
         }
         None if fits => {
@@ -1004,32 +1003,38 @@ impl Choice {
     }
 }
 
-/// Of `candidates`, the one whose subtree, built greedily on a copy of
-/// `prims`, costs the node's training rays least, counted exactly (the
-/// first of equals). The one-level estimate misjudges where the child
-/// subtrees' own splits decide the cost: on cornell_box's 36 triangles the
-/// greedy root split led to one of two trees, −10% or −18% against the best
-/// fixed SAH order, nearly by the draw of the training set.
+/// Of `candidates`, the subtree that, built greedily on a copy of `prims`,
+/// costs the node's training rays least, counted exactly (the first of
+/// equals); `prims` take its order. The one-level estimate misjudges where
+/// the children's own splits decide the cost: on cornell_box's 36 triangles
+/// the greedy root split led to one of two trees, about −10% or −18%
+/// against the best fixed SAH order, by the draw of the training set.
 fn cheapest_built(
     ctx: &Context<'_>,
-    prims: &[Prim],
+    prims: &mut [Prim],
     (start, bounds): (u32, Aabb),
     level: usize,
     rays: &[u32],
-    candidates: &[Choice],
-) -> Choice {
-    let mut best = (f64::INFINITY, candidates[0]);
-    for candidate in candidates {
+    (first, others): (&Choice, &[Choice]),
+) -> Shaped {
+    let build = |candidate: &Choice| {
         let mut scratch = prims.to_vec();
         let split_of = candidate.apply(&mut scratch);
-        let cost = split(ctx, &mut scratch, (start, bounds), level, rays, split_of, false).cost_inside;
-        if cost < best.0 {
-            best = (cost, *candidate);
+        let shaped = split(ctx, &mut scratch, (start, bounds), level, rays, split_of, false);
+        (shaped, scratch)
+    };
+    let mut best = build(first);
+    for candidate in others {
+        let next = build(candidate);
+        if next.0.cost_inside < best.0.cost_inside {
+            best = next;
         }
     }
-    // The candidates moved this range's triangles; point back at `prims`.
+    let (shaped, order) = best;
+    prims.copy_from_slice(&order);
+    // Each candidate moved this range's triangles; point at the kept order.
     ctx.record_positions(prims, start);
-    best.1
+    shaped
 }
 
 /// Make the node over `prims` (positions `start..`, box `bounds`, already
@@ -1138,10 +1143,11 @@ mod tests {
         assert_eq!(bvh.source_index(), singles[best].0.source_index());
     }
 
-    /// Building out the cheapest candidates and keeping the one its rays
+    /// Building out the cheapest candidates and keeping the subtree its rays
     /// find cheapest can only lower the training cost: the plain greedy
-    /// choice is among the candidates, and below a node the same holds by
-    /// induction. It must also lower it somewhere, or nothing was tested.
+    /// subtree is among them, and above such nodes the splits are the
+    /// greedy build's. It must also lower it somewhere, or nothing was
+    /// tested.
     #[test]
     fn looking_ahead_never_costs_the_training_rays_more() {
         let mut lowered = 0;
