@@ -57,20 +57,24 @@
 //!   are stored in that order.
 //! - **Looking ahead where it is cheap:** the one-level estimate prices a
 //!   child by its triangle count, not by the subtree the build will make of
-//!   it. At a node of at most 64 triangles that 64 or more training rays
-//!   visit, the eight cheapest (split, kernel) candidates by the estimate are
-//!   each built out greedily and the one whose rays cost least, counted
-//!   exactly, is kept ([`LookAhead`]); this never raises the training cost.
-//!   On cornell_box's 36 triangles the greedy root choice led to one of two
-//!   trees, about −10% and −18% against the best fixed SAH order, by the
-//!   draw of the training set (srdh-all over seven training sets, 12×12 to
-//!   20×20: mean −11.8%, spread 8.6 points); looking ahead finds the better
-//!   one from every set (−18.6%, spread 0.2). Larger scenes have few such
-//!   nodes: on the other six shared scenes no figure of those seven sets
-//!   moves by more than 0.3 points, and the build takes as long. Looking
-//!   ahead at nodes of up to 64 triangles with no floor on the rays, or of
-//!   up to 256 with 32 rays, took sibenik's SRDH stage from 1.6× to 4.0× and
-//!   2.0× its SAH build for at most 0.6 points; four candidates miss
+//!   it. At the topmost nodes of at most 64 triangles that 128 or more
+//!   training rays visit, the eight cheapest (split, kernel) candidates by
+//!   the estimate are each built out greedily and the subtree whose rays
+//!   cost least, counted exactly, is kept ([`LookAhead`]); this never raises
+//!   the training cost. On cornell_box's 36 triangles the greedy root choice
+//!   led to one of two trees, about −10% and −18% against the best fixed SAH
+//!   order, by the draw of the training set (srdh-all over seven training
+//!   sets, 12×12 to 20×20: mean −11.8%, spread 8.6 points); looking ahead
+//!   finds the better one from every set (−18.6%, spread 0.2). Larger scenes
+//!   have few such nodes: of the other six shared scenes only sibenik's
+//!   figures over those seven sets move (by at most 0.3 points), and its
+//!   SRDH stage took 1.37× an SAH build instead of 1.30× (median of five
+//!   bakes, alternating with the build before), the others within 4%.
+//!   Looking ahead more widely: with 64 rays, conference moves by 0.1–0.3
+//!   points (mostly better) and the embedded demo's stage rises from about
+//!   1.43× to 1.50×; at nodes of up to 256 triangles and 32 rays, or of 64
+//!   and any number of rays, sibenik's stage took 2.0× and 4.0× its SAH
+//!   build (one run each) for at most 0.6 points. Four candidates miss
 //!   cornell_box's better tree for `all`.
 //! - **Kernel axis:** the build prices front-to-back and back-to-front on the
 //!   split axis, as the paper does; the bottom-up kernel choice that follows
@@ -185,11 +189,11 @@ pub struct LookAhead {
 }
 
 impl LookAhead {
-    /// Eight candidates at nodes of at most 64 triangles and 64 rays or more.
+    /// Eight candidates at nodes of at most 64 triangles and 128 rays or more.
     pub const DEFAULT: LookAhead = LookAhead {
         candidates: 8,
         max_triangles: 64,
-        min_rays: 64,
+        min_rays: 128,
     };
 
     /// Whether a node of `triangles` triangles and `rays` visiting rays looks

@@ -76,7 +76,7 @@ pub struct BuildArgs {
     /// The SRDH build's leaf criterion.
     #[arg(long, value_enum, default_value_t = LeafRuleArg::Sah)]
     pub leaf_rule: LeafRuleArg,
-    /// At SRDH nodes of at most 64 triangles that 64 or more training rays
+    /// At SRDH nodes of at most 64 triangles that 128 or more training rays
     /// visit, build out this many of the cheapest splits and keep the one
     /// whose training rays cost least (1: the plain greedy choice).
     #[arg(
