@@ -57,7 +57,7 @@
 //!   are stored in that order.
 //! - **Looking ahead where it is cheap:** the one-level estimate prices a
 //!   child by its triangle count, not by the subtree the build will make of
-//!   it. At the topmost nodes of at most 64 triangles that 128 or more
+//!   it. At the topmost nodes of at most 64 triangles that a quarter of the
 //!   training rays visit, the eight cheapest (split, kernel) candidates by
 //!   the estimate are each built out greedily and the subtree whose rays
 //!   cost least, counted exactly, is kept ([`LookAhead`]); this never raises
@@ -68,14 +68,18 @@
 //!   finds the better one from every set (−18.6%, spread 0.2). Larger scenes
 //!   have few such nodes: of the other six shared scenes only sibenik's
 //!   figures over those seven sets move (by at most 0.3 points), and its
-//!   SRDH stage took 1.37× an SAH build instead of 1.30× (median of five
-//!   bakes, alternating with the build before), the others within 4%.
-//!   Looking ahead more widely: with 64 rays, conference moves by 0.1–0.3
-//!   points (mostly better) and the embedded demo's stage rises from about
-//!   1.43× to 1.50×; at nodes of up to 256 triangles and 32 rays, or of 64
-//!   and any number of rays, sibenik's stage took 2.0× and 4.0× its SAH
-//!   build (one run each) for at most 0.6 points. Four candidates miss
-//!   cornell_box's better tree for `all`.
+//!   SRDH stage took 1.38× an SAH build instead of 1.31× (median of five
+//!   bakes, alternating with the build before), the others within 2%. A
+//!   share rather than a count of rays keeps the work from growing with the
+//!   ray set: with a floor of 128 rays (the same trees on those sets),
+//!   sibenik's stage at 64×64 took 3.35× its SAH build against 2.79×
+//!   without looking ahead, for 0.04 points. Looking ahead more widely: with
+//!   64 rays, conference moves by 0.1–0.3 points (mostly better) and the
+//!   embedded demo's stage rises from about 1.43× to 1.50×; at nodes of up
+//!   to 256 triangles and 32 rays, or of 64 and any number of rays,
+//!   sibenik's stage took 2.0× and 4.0× its SAH build (one run each) for at
+//!   most 0.6 points. Four candidates miss cornell_box's better tree for
+//!   `all`.
 //! - **Kernel axis:** the build prices front-to-back and back-to-front on the
 //!   split axis, as the paper does; the bottom-up kernel choice that follows
 //!   ([`crate::kernels::choose_kernels`]) may move them to any axis. Pricing
@@ -173,33 +177,37 @@ pub struct SrdhConfig {
 }
 
 /// Where and how far the SRDH build looks past the one-level estimate: at
-/// the topmost nodes of at most `max_triangles` triangles that at least
-/// `min_rays` training rays visit, the `candidates` cheapest splits by the
-/// estimate are each built out greedily, and the subtree whose training rays
-/// cost least, counted exactly, is kept. Such nodes are cheap to build out
-/// and their rays say much about them.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// the topmost nodes of at most `max_triangles` triangles that at least a
+/// `min_ray_share` of the training rays visit, the `candidates` cheapest
+/// splits by the estimate are each built out greedily, and the subtree whose
+/// training rays cost least, counted exactly, is kept. Such nodes are cheap
+/// to build out and carry much of the training cost; a share rather than a
+/// count keeps their number, and so the work, from growing with the ray set.
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LookAhead {
     /// Splits built out per node; 1 is the plain greedy choice.
     pub candidates: usize,
     /// Only at nodes of at most this many triangles.
     pub max_triangles: usize,
-    /// Only at nodes at least this many training rays visit.
-    pub min_rays: usize,
+    /// Only at nodes at least this share of the training rays visit (0 to 1).
+    pub min_ray_share: f64,
 }
 
 impl LookAhead {
-    /// Eight candidates at nodes of at most 64 triangles and 128 rays or more.
+    /// Eight candidates at nodes of at most 64 triangles that a quarter of
+    /// the training rays visit.
     pub const DEFAULT: LookAhead = LookAhead {
         candidates: 8,
         max_triangles: 64,
-        min_rays: 128,
+        min_ray_share: 0.25,
     };
 
-    /// Whether a node of `triangles` triangles and `rays` visiting rays looks
-    /// ahead.
-    fn applies(&self, triangles: usize, rays: usize) -> bool {
-        self.candidates > 1 && triangles <= self.max_triangles && rays >= self.min_rays
+    /// Whether a node of `triangles` triangles that `rays` of `all_rays`
+    /// training rays visit looks ahead.
+    fn applies(&self, triangles: usize, rays: usize, all_rays: usize) -> bool {
+        self.candidates > 1
+            && triangles <= self.max_triangles
+            && rays as f64 >= self.min_ray_share * all_rays as f64
     }
 }
 
@@ -366,6 +374,12 @@ pub fn build_srdh_reported(
         return Err(BuildError::InvalidConfig(
             "look_ahead.candidates is 0, must be at least 1 (1 is the plain greedy choice)".to_string(),
         ));
+    }
+    let share = config.look_ahead.min_ray_share;
+    if !(0.0..=1.0).contains(&share) {
+        return Err(BuildError::InvalidConfig(format!(
+            "look_ahead.min_ray_share is {share}, must be in [0, 1]"
+        )));
     }
     if let Some(bad) = config
         .hit_exponents
@@ -935,7 +949,7 @@ fn build_node(
     }
     // The same depth guarantee as the SAH build: with no slack left, halve.
     let balanced = levels_needed(n, config.max_leaf_size) >= config.max_depth - level;
-    let looks_here = look_ahead && ctx.config.look_ahead.applies(n, rays.len());
+    let looks_here = look_ahead && ctx.config.look_ahead.applies(n, rays.len(), ctx.rays.len());
     let candidates = if balanced {
         Vec::new()
     } else {
@@ -1189,6 +1203,44 @@ mod tests {
             lowered >= 4,
             "look-ahead lowered the training cost {lowered} times"
         );
+    }
+
+    #[test]
+    fn look_ahead_settings_out_of_range_are_refused() {
+        let (triangles, rays) = scene(1, 20, 40);
+        let sah = crate::sah::build_sah(&triangles, &SahConfig::default()).unwrap();
+        let hits = AllHits::trace(&sah, &rays);
+        let refusal = |look_ahead: LookAhead| {
+            let config = SrdhConfig {
+                look_ahead,
+                ..SrdhConfig::default()
+            };
+            match build_srdh(&triangles, &rays, &hits, &config) {
+                Err(BuildError::InvalidConfig(why)) => why,
+                other => panic!("{look_ahead:?} was not refused: {other:?}"),
+            }
+        };
+        let with = |candidates, min_ray_share| LookAhead {
+            candidates,
+            min_ray_share,
+            ..LookAhead::DEFAULT
+        };
+        assert!(refusal(with(0, 0.25)).contains("look_ahead.candidates is 0"));
+        for share in [-0.1, 1.5, f64::NAN] {
+            assert!(refusal(with(8, share)).contains("look_ahead.min_ray_share"));
+        }
+        for share in [0.0, 1.0] {
+            assert!(build_srdh(
+                &triangles,
+                &rays,
+                &hits,
+                &SrdhConfig {
+                    look_ahead: with(8, share),
+                    ..SrdhConfig::default()
+                }
+            )
+            .is_ok());
+        }
     }
 
     #[test]

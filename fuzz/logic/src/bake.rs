@@ -125,7 +125,8 @@ pub mod flags {
 /// until the input ends (at most 64). Coordinates are multiplied by the
 /// scale; the first `train % (rays + 1)` rays train the SRDH build. `look`
 /// sets the SRDH build's look-ahead: bits 0–2 its candidates minus one,
-/// bits 3–7 its fewest rays (its largest node is the default, 64).
+/// bits 3–7 its least share of the rays, in 31ths (its largest node is the
+/// default, 64).
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct BakeCase {
     pub bins: u8,
@@ -288,7 +289,7 @@ impl BakeCase {
             hit_exponents: SrdhConfig::default().hit_exponents,
             look_ahead: LookAhead {
                 candidates: 1 + usize::from(self.look & 0b111),
-                min_rays: usize::from(self.look >> 3),
+                min_ray_share: f64::from(self.look >> 3) / 31.0,
                 ..LookAhead::DEFAULT
             },
             leaf_rule: if self.flags & flags::RAY_LEAVES != 0 {

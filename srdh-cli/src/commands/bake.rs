@@ -76,9 +76,9 @@ pub struct BuildArgs {
     /// The SRDH build's leaf criterion.
     #[arg(long, value_enum, default_value_t = LeafRuleArg::Sah)]
     pub leaf_rule: LeafRuleArg,
-    /// At SRDH nodes of at most 64 triangles that 128 or more training rays
-    /// visit, build out this many of the cheapest splits and keep the one
-    /// whose training rays cost least (1: the plain greedy choice).
+    /// At SRDH nodes of at most 64 triangles that a quarter of the training
+    /// rays visit, build out this many of the cheapest splits and keep the
+    /// one whose training rays cost least (1: the plain greedy choice).
     #[arg(
         long,
         value_name = "K",
