@@ -648,7 +648,8 @@ struct RaySplitFacts {
 }
 
 /// The `keep` cheapest candidates, cheapest first (the first found of
-/// equals first).
+/// equals first; a NaN cost, which no valid configuration makes, counts as
+/// infinite).
 struct Cheapest {
     keep: usize,
     choices: Vec<Choice>,
@@ -656,7 +657,8 @@ struct Cheapest {
 
 impl Cheapest {
     fn offer(&mut self, choice: Choice) {
-        let at = self.choices.partition_point(|c| c.cost <= choice.cost);
+        let key = |cost: f64| if cost.is_nan() { f64::INFINITY } else { cost };
+        let at = self.choices.partition_point(|c| key(c.cost) <= key(choice.cost));
         if at < self.keep {
             self.choices.insert(at, choice);
             self.choices.truncate(self.keep);
