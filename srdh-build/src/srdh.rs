@@ -36,10 +36,10 @@
 //!   [`SrdhConfig::hit_exponents`] (0.9 and the paper's 1 by default) and
 //!   keeps the one whose training rays cost least, counted exactly (see
 //!   [`build_srdh_reported`]). The training cost of a finished tree ranks
-//!   test costs well: of the 44 (scene, training set) pairs on the shared
-//!   scenes (7 scenes × 12–20 pixels square) where the two exponents built
-//!   different trees, it picked the one cheaper on the 256×256 test rays 38
-//!   times. Mean over those seven training sets, 0.9 alone → both:
+//!   test costs well (measured before the look-ahead): of the 44 (scene,
+//!   training set) pairs on the shared scenes (7 scenes × 12–20 pixels
+//!   square) where the two exponents built different trees, it picked the
+//!   one cheaper on the 256×256 test rays 38 times. Mean over those seven training sets, 0.9 alone → both:
 //!   conference −19.1% → −20.3%, crytek_sponza −55.0% → −55.8%, armadillo
 //!   −3.5% → −4.4%, bunny −5.8% → −6.1%, sibenik −20.0% → −20.2%, sponza
 //!   and cornell_box unchanged; the spread between training sets narrows on
