@@ -39,12 +39,13 @@
 //!   test costs well (measured before the look-ahead): of the 44 (scene,
 //!   training set) pairs on the shared scenes (7 scenes × 12–20 pixels
 //!   square) where the two exponents built different trees, it picked the
-//!   one cheaper on the 256×256 test rays 38 times. Mean over those seven training sets, 0.9 alone → both:
-//!   conference −19.1% → −20.3%, crytek_sponza −55.0% → −55.8%, armadillo
-//!   −3.5% → −4.4%, bunny −5.8% → −6.1%, sibenik −20.0% → −20.2%, sponza
-//!   and cornell_box unchanged; the spread between training sets narrows on
-//!   conference (12.7 → 10.0 points), sibenik (7.3 → 6.3) and bunny (3.3 →
-//!   1.8) and widens on armadillo (2.9 → 4.5).
+//!   one cheaper on the 256×256 test rays 38 times. Mean over those seven
+//!   training sets, 0.9 alone → both: conference −19.1% → −20.3%,
+//!   crytek_sponza −55.0% → −55.8%, armadillo −3.5% → −4.4%, bunny −5.8% →
+//!   −6.1%, sibenik −20.0% → −20.2%, sponza and cornell_box unchanged; the
+//!   spread between training sets narrows on conference (12.7 → 10.0
+//!   points), sibenik (7.3 → 6.3) and bunny (3.3 → 1.8) and widens on
+//!   armadillo (2.9 → 4.5).
 //! - **Nodes few or no rays reach:** an SAH prior of `sah_weight`
 //!   pseudo-rays, which cross the node, hit nothing, and cross a child with
 //!   probability proportional to its surface area, is added to every price, so

@@ -120,8 +120,8 @@ pub mod flags {
 /// triangles on the grid, rays.
 ///
 /// Byte layout: `bins leaf depth traversal_cost triangle_cost sah_weight
-/// flags scale train look n`, then `n % 65` triangles of nine coordinates (`i8`,
-/// or little-endian `i16` with [`flags::WIDE`]), then rays ([`RayCase`])
+/// flags scale train look n`, then `n % 65` triangles of nine coordinates
+/// (`i8`, or little-endian `i16` with [`flags::WIDE`]), then rays ([`RayCase`])
 /// until the input ends (at most 64). Coordinates are multiplied by the
 /// scale; the first `train % (rays + 1)` rays train the SRDH build. `look`
 /// sets the SRDH build's look-ahead: bits 0–2 its candidates minus one,
