@@ -55,7 +55,7 @@
 //! - **Leaves:** a node becomes a leaf when it fits (`max_leaf_size`) and the
 //!   leaf's price, the triangle tests its rays would make with its triangles
 //!   sorted most-hit first, is no more than the best split's. Leaf triangles
-//!   are stored in that order.
+//!   are stored in that order (among equals, the larger first).
 //! - **Looking ahead where it is cheap:** the one-level estimate prices a
 //!   child by its triangle count, not by the subtree the build will make of
 //!   it. At the topmost nodes of at most 64 triangles that a quarter of the
@@ -98,7 +98,7 @@ use crate::sah::{
     self, bounds_of, levels_needed, median_split, partition, Binning, Bins, BuildError, Prim, SahConfig,
     PARALLEL_THRESHOLD,
 };
-use crate::tree::{Aabb, BuildNode, Bvh};
+use crate::tree::{doubled_area, Aabb, BuildNode, Bvh};
 use rayon::prelude::*;
 use srdh_core::{Axis, Kernel, PreparedRay, Ray, Triangle};
 use std::ops::Range;
@@ -294,6 +294,9 @@ struct Context<'a> {
     hit_exponent: f64,
     rays: &'a [PreparedRay],
     hits: &'a AllHits,
+    /// Input triangle → its [`doubled_area`], which orders a leaf's
+    /// triangles the rays do not tell apart.
+    areas: &'a [f32],
     /// Input triangle → its current index in the primitive array. Each subtree
     /// writes only its own triangles' entries, which always stay inside the
     /// subtree's range, so readers elsewhere can tell "not mine" regardless of
@@ -393,6 +396,7 @@ pub fn build_srdh_reported(
         )));
     }
     let prims = sah::prepare(triangles, &config.sah)?;
+    let areas: Vec<f32> = triangles.iter().map(doubled_area).collect();
     let prepared: Vec<PreparedRay> = rays.par_iter().map(PreparedRay::new).collect();
     let exponents = config.hit_exponents.as_slice();
     // Each top reorders its own copy of the primitives; the last takes the
@@ -402,7 +406,7 @@ pub fn build_srdh_reported(
     let tops: Vec<Top> = copies
         .into_par_iter()
         .zip(exponents)
-        .map(|(prims, &hit_exponent)| build_top(config, hit_exponent, &prepared, hits, prims))
+        .map(|(prims, &hit_exponent)| build_top(config, hit_exponent, &prepared, hits, &areas, prims))
         .collect();
     let mut training_costs = [0.0; HitExponents::MAX];
     for (slot, top) in training_costs.iter_mut().zip(&tops) {
@@ -469,6 +473,7 @@ fn build_top(
     hit_exponent: f64,
     rays: &[PreparedRay],
     hits: &AllHits,
+    areas: &[f32],
     mut prims: Vec<Prim>,
 ) -> Top {
     let ctx = Context {
@@ -476,6 +481,7 @@ fn build_top(
         hit_exponent,
         rays,
         hits,
+        areas,
         position: (0..prims.len() as u32).map(AtomicU32::new).collect(),
     };
     if prims.is_empty() {
@@ -821,7 +827,8 @@ fn price_splits(
     best.choices
 }
 
-/// Sort a would-be leaf's triangles most-hit first (by the node's rays) and
+/// Sort a would-be leaf's triangles most-hit first (by the node's rays; among
+/// equals the larger first, as [`Bvh::order_leaves_by_hits`] does) and
 /// price it: the triangle tests its rays would make, times `c_p` (without
 /// the SAH prior; see [`leaf_prior`]).
 fn price_leaf(ctx: &Context<'_>, prims: &mut [Prim], start: usize, rays: &[u32]) -> f64 {
@@ -836,7 +843,12 @@ fn price_leaf(ctx: &Context<'_>, prims: &mut [Prim], start: usize, rays: &[u32])
         }
     }
     let mut keyed: Vec<(u32, Prim)> = frequency.into_iter().zip(prims.iter().copied()).collect();
-    keyed.sort_by(|(fa, a), (fb, b)| fb.cmp(fa).then(a.index.cmp(&b.index)));
+    let area = |p: &Prim| ctx.areas[p.index as usize];
+    keyed.sort_by(|(fa, a), (fb, b)| {
+        fb.cmp(fa)
+            .then_with(|| area(b).total_cmp(&area(a)))
+            .then(a.index.cmp(&b.index))
+    });
     for (slot, (_, p)) in prims.iter_mut().zip(keyed) {
         *slot = p;
     }
@@ -1244,6 +1256,36 @@ mod tests {
             )
             .is_ok());
         }
+    }
+
+    /// A leaf the rays shape puts its hit triangle first, then the ones no
+    /// ray hits largest first (as `Bvh::order_leaves_by_hits` does).
+    #[test]
+    fn shaped_leaves_order_triangles_by_hits_then_area() {
+        let legs = [1.0, 3.0, 2.0, 1.0];
+        let triangles: Vec<Triangle> = (0..4)
+            .map(|k| {
+                let (z, leg) = (k as f32, legs[k]);
+                let x = if k == 3 { 0.0 } else { 10.0 };
+                Triangle::new([x, 0.0, z], [x + leg, 0.0, z], [x, leg, z])
+            })
+            .collect();
+        let rays: Vec<Ray> = (0..5)
+            .map(|i| Ray::new([0.1 + 0.1 * i as f32, 0.1, 5.0], [0.0, 0.0, -4.0], 0.0, 1.0))
+            .collect();
+        let sah = SahConfig {
+            max_leaf_size: 4,
+            traversal_cost: 100.0,
+            ..SahConfig::default()
+        };
+        let hits = AllHits::trace(&crate::sah::build_sah(&triangles, &sah).unwrap(), &rays);
+        let config = SrdhConfig {
+            sah,
+            ..SrdhConfig::default()
+        };
+        let bvh = build_srdh(&triangles, &rays, &hits, &config).unwrap();
+        assert_eq!(bvh.nodes().len(), 1, "one leaf");
+        assert_eq!(bvh.source_index(), [3, 1, 2, 0]);
     }
 
     #[test]

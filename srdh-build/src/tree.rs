@@ -187,7 +187,8 @@ impl Bvh {
     }
 
     /// Within every leaf, put the triangles that `hits` records most often
-    /// first (stable otherwise). Only the order inside leaves changes, so the
+    /// first, and among equals the larger first (see [`doubled_area`]; stable
+    /// otherwise). Only the order inside leaves changes, so the
     /// tree, its boxes and its answers stay as they are; an any-hit query then
     /// meets the frequent occluder of a leaf first.
     pub fn order_leaves_by_hits(&mut self, hits: &crate::allhits::AllHits) {
@@ -206,7 +207,11 @@ impl Bvh {
                 .copied()
                 .zip(self.triangles[range.clone()].iter().copied())
                 .collect();
-            leaf.sort_by_key(|&(source, _)| std::cmp::Reverse(count[source as usize]));
+            leaf.sort_by(|x, y| {
+                count[y.0 as usize]
+                    .cmp(&count[x.0 as usize])
+                    .then_with(|| doubled_area(&y.1).total_cmp(&doubled_area(&x.1)))
+            });
             for (i, (source, triangle)) in range.zip(leaf) {
                 self.source_index[i] = source;
                 self.triangles[i] = triangle;
@@ -263,6 +268,19 @@ fn flatten(node: &BuildNode, slot: usize, nodes: &mut Vec<Node>) {
     }
 }
 
+/// Twice a triangle's area. Where the training rays do not tell a leaf's
+/// triangles apart, the larger goes first: a ray that crosses the leaf's box
+/// meets a triangle with a probability that grows with its area (a convex
+/// body's mean projected area is a quarter of its surface, Cauchy's formula).
+/// Measured with `srdh bench` on the seven shared scenes at 16×16: `ordered`
+/// 0.01–0.06 points better on six and the same on cornell_box, srdh-all at
+/// most 0.01 better, none worse.
+#[must_use]
+pub fn doubled_area(triangle: &Triangle) -> f32 {
+    let [a, b, c] = triangle.v.map(glam::Vec3::from_array);
+    (b - a).cross(c - a).length()
+}
+
 #[cfg(test)]
 mod tests {
     use crate::allhits::AllHits;
@@ -271,12 +289,14 @@ mod tests {
 
     #[test]
     fn ordering_leaves_by_hits_keeps_the_tree_and_puts_the_frequent_occluder_first() {
-        // One leaf of four stacked squares' lower halves; rays hit only z = 3.
+        // One leaf of four stacked right triangles; rays hit only z = 3, the
+        // others (legs 1, 3 and 2) no ray meets.
+        let legs = [1.0, 3.0, 2.0, 1.0];
         let tris: Vec<Triangle> = (0..4)
             .map(|k| {
-                let z = k as f32;
+                let (z, leg) = (k as f32, legs[k]);
                 let x = if k == 3 { 0.0 } else { 10.0 };
-                Triangle::new([x, 0.0, z], [x + 1.0, 0.0, z], [x, 1.0, z])
+                Triangle::new([x, 0.0, z], [x + leg, 0.0, z], [x, leg, z])
             })
             .collect();
         let mut bvh = build_sah(
@@ -295,7 +315,11 @@ mod tests {
         let hits = AllHits::trace(&bvh, &rays);
         let before: Vec<bool> = rays.iter().map(|r| occluded(&bvh.view(), r)).collect();
         bvh.order_leaves_by_hits(&hits);
-        assert_eq!(bvh.source_index()[0], 3, "the most-hit triangle leads its leaf");
+        assert_eq!(
+            bvh.source_index(),
+            [3, 1, 2, 0],
+            "the most-hit triangle leads its leaf, then the larger of those no ray hits"
+        );
         assert!(BvhView::new(bvh.nodes(), bvh.triangles()).is_ok());
         let after: Vec<bool> = rays.iter().map(|r| occluded(&bvh.view(), r)).collect();
         assert_eq!(before, after);
