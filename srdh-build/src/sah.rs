@@ -232,32 +232,34 @@ pub(crate) const EMPTY_BIN: Bin = Bin {
     count: 0,
 };
 
-/// Counts and bounds per bin on each binnable axis.
+/// Counts and bounds per bin on each binnable axis (as many bins as the
+/// axis's binning has: a node is binned once per build level, so filling
+/// [`MAX_BINS`] per axis, 36 KiB, where 32 are used was most of the work).
 #[derive(Clone)]
 pub(crate) struct Bins {
-    pub(crate) per_axis: [[Bin; MAX_BINS]; 3],
+    pub(crate) per_axis: [Vec<Bin>; 3],
 }
 
 impl Bins {
-    fn empty() -> Box<Bins> {
-        Box::new(Bins {
-            per_axis: [[EMPTY_BIN; MAX_BINS]; 3],
-        })
+    fn empty(binnings: &[Option<Binning>; 3]) -> Bins {
+        Bins {
+            per_axis: binnings.map(|b| vec![EMPTY_BIN; b.map_or(0, |b| b.bins)]),
+        }
     }
 
     /// Bin `prims` (in parallel when there are many).
-    pub(crate) fn of(prims: &[Prim], binnings: &[Option<Binning>; 3]) -> Box<Bins> {
+    pub(crate) fn of(prims: &[Prim], binnings: &[Option<Binning>; 3]) -> Bins {
         if prims.len() > PARALLEL_THRESHOLD {
             prims
                 .par_chunks(PARALLEL_THRESHOLD / 4)
                 .map(|chunk| {
-                    let mut bins = Bins::empty();
+                    let mut bins = Bins::empty(binnings);
                     bins.add(binnings, chunk);
                     bins
                 })
-                .reduce(Bins::empty, Bins::merge)
+                .reduce(|| Bins::empty(binnings), Bins::merge)
         } else {
-            let mut bins = Bins::empty();
+            let mut bins = Bins::empty(binnings);
             bins.add(binnings, prims);
             bins
         }
@@ -274,7 +276,7 @@ impl Bins {
         }
     }
 
-    fn merge(mut self: Box<Bins>, other: Box<Bins>) -> Box<Bins> {
+    fn merge(mut self, other: Bins) -> Bins {
         for (mine, theirs) in self.per_axis.iter_mut().zip(other.per_axis.iter()) {
             for (a, b) in mine.iter_mut().zip(theirs) {
                 a.bounds = a.bounds.union(b.bounds);
