@@ -108,7 +108,7 @@ impl HitIndex {
 struct Solver<'a> {
     nodes: &'a [Node],
     rays: &'a [PreparedRay],
-    index: HitIndex,
+    index: &'a HitIndex,
     kernels: Vec<AtomicU8>,
     /// Each node's kernel axis (index 0..3).
     axes: Vec<AtomicU8>,
@@ -139,6 +139,11 @@ impl Solver<'_> {
     /// none does.
     fn solve(&self, node_index: u32, cross: &[u32], visits: &[bool]) -> Vec<f64> {
         let node = &self.nodes[node_index as usize];
+        if cross.is_empty() {
+            // No ray to price or to choose by: the subtree keeps its kernels
+            // (and stays uninformed), and most of a tree is such subtrees.
+            return Vec::new();
+        }
         let cb = self.costs.box_test;
         if node.is_leaf() {
             return cross
@@ -148,7 +153,14 @@ impl Solver<'_> {
         }
         let children = [node.index, node.index + 1];
         let current = (self.kernel(node_index), self.axis(node_index));
-        let hit = |side: usize, r: u32| self.index.hits_subtree(children[side], r);
+        // `H(child, r)` per ray of `cross`, looked up once: every candidate
+        // order below reads it.
+        let hits: [Vec<bool>; 2] = [0, 1].map(|side| {
+            cross
+                .iter()
+                .map(|&r| self.index.hits_subtree(children[side], r))
+                .collect()
+        });
         // Per child: which of `cross` cross it too, and whether they visit it
         // under the current kernel.
         let mut child_cross: [Vec<u32>; 2] = [Vec::new(), Vec::new()];
@@ -164,9 +176,9 @@ impl Solver<'_> {
                     child_cross[side].push(r);
                     // Side 0 is skipped when the right child goes first and hits.
                     let skipped = if side == 0 {
-                        right_first && hit(1, r)
+                        right_first && hits[1][j]
                     } else {
-                        !right_first && hit(0, r)
+                        !right_first && hits[0][j]
                     };
                     child_visits[side].push(visits[j] && !skipped);
                 }
@@ -198,9 +210,9 @@ impl Solver<'_> {
         let cost_with = |order: (Kernel, Axis), j: usize, r: u32| {
             let (cl, cr) = (aligned[0][j], aligned[1][j]);
             cb + if self.right_first(order, r) {
-                cr + if hit(1, r) { 0.0 } else { cl }
+                cr + if hits[1][j] { 0.0 } else { cl }
             } else {
-                cl + if hit(0, r) { 0.0 } else { cr }
+                cl + if hits[0][j] { 0.0 } else { cr }
             }
         };
         let mut order = current;
@@ -243,14 +255,14 @@ impl Solver<'_> {
 fn solver<'a>(
     bvh: &'a Bvh,
     rays: &'a [PreparedRay],
-    hits: &AllHits,
+    index: &'a HitIndex,
     set: Option<KernelSet>,
     costs: Costs,
 ) -> Solver<'a> {
     Solver {
         nodes: bvh.nodes(),
         rays,
-        index: HitIndex::new(bvh, hits),
+        index,
         kernels: bvh
             .nodes()
             .iter()
@@ -307,9 +319,11 @@ pub fn choose_kernels(
         return;
     }
     let prepared: Vec<PreparedRay> = rays.par_iter().map(PreparedRay::new).collect();
+    // Kernels change between passes; the tree, and so the hits' positions, do not.
+    let index = HitIndex::new(bvh, hits);
     for _ in 0..passes {
         let (mut chosen, informed): (Vec<(Kernel, Axis)>, Vec<bool>) = {
-            let s = solver(bvh, &prepared, hits, Some(set), costs);
+            let s = solver(bvh, &prepared, &index, Some(set), costs);
             let cross = root_rays(bvh, &prepared);
             let visits = vec![true; cross.len()];
             s.solve(0, &cross, &visits);
@@ -351,7 +365,8 @@ pub fn choose_kernels(
 #[must_use]
 pub fn model_costs(bvh: &Bvh, rays: &[Ray], hits: &AllHits, costs: Costs) -> Vec<f64> {
     let prepared: Vec<PreparedRay> = rays.par_iter().map(PreparedRay::new).collect();
-    let s = solver(bvh, &prepared, hits, None, costs);
+    let index = HitIndex::new(bvh, hits);
+    let s = solver(bvh, &prepared, &index, None, costs);
     let cross = root_rays(bvh, &prepared);
     let visits = vec![true; cross.len()];
     let crossing = if bvh.nodes().is_empty() {

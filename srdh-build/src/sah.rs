@@ -308,10 +308,11 @@ pub(crate) fn best_split(
     let bins = Bins::of(prims, &binnings);
     let parent_area = bounds.half_area();
     let mut best: Option<Split> = None;
+    // right_cost[i]: area × count of bins i.. (the right side of split i);
+    // every entry read is written first, on each axis.
+    let mut right_cost = vec![0.0f32; config.bins];
     for binning in binnings.iter().flatten() {
         let row = &bins.per_axis[binning.axis][..binning.bins];
-        // right_cost[i]: area × count of bins i.. (the right side of split i).
-        let mut right_cost = [0.0f32; MAX_BINS];
         let mut acc = EMPTY_BIN;
         for i in (1..row.len()).rev() {
             acc.bounds = acc.bounds.union(row[i].bounds);

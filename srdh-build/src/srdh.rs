@@ -575,69 +575,63 @@ struct Choice {
     cost: f64,
 }
 
-/// Per split position `i` (left = bins `..=i`), summed over rays:
+/// At one split position `i` (left = bins `..=i`), summed over rays:
 /// `a` left visits, `b` left visits that cross the left box, `c` right visits,
-/// `d` right visits that cross the right box. Stored as difference arrays.
+/// `d` right visits that cross the right box.
+#[derive(Clone, Copy, Default)]
+struct Tally {
+    a: f64,
+    b: f64,
+    c: f64,
+    d: f64,
+    /// Of `b`, the rays that hit a triangle of the left child.
+    e: f64,
+    /// Of `d`, the rays that hit a triangle of the right child.
+    f: f64,
+}
+
+impl Tally {
+    fn plus(self, o: Tally) -> Tally {
+        Tally {
+            a: self.a + o.a,
+            b: self.b + o.b,
+            c: self.c + o.c,
+            d: self.d + o.d,
+            e: self.e + o.e,
+            f: self.f + o.f,
+        }
+    }
+}
+
+/// A [`Tally`] per split position, stored as a difference array until
+/// [`Steps::integrate`] (one allocation per kernel and ray direction: a
+/// node prices up to 256 bins on three axes, and most nodes have few rays).
 #[derive(Clone)]
 struct Steps {
-    a: Vec<f64>,
-    b: Vec<f64>,
-    c: Vec<f64>,
-    d: Vec<f64>,
-    /// Of `b`, the rays that hit a triangle of the left child.
-    e: Vec<f64>,
-    /// Of `d`, the rays that hit a triangle of the right child.
-    f: Vec<f64>,
+    rows: Vec<Tally>,
 }
 
 impl Steps {
     fn new(splits: usize) -> Steps {
-        let z = vec![0.0; splits + 1];
         Steps {
-            a: z.clone(),
-            b: z.clone(),
-            c: z.clone(),
-            d: z.clone(),
-            e: z.clone(),
-            f: z,
+            rows: vec![Tally::default(); splits + 1],
         }
     }
 
-    /// Add 1 on `lo..hi` (clamped to the split range).
-    fn add(v: &mut [f64], lo: usize, hi: usize) {
-        let hi = hi.min(v.len() - 1);
+    /// Add 1 to `field` on `lo..hi` (clamped to the split range).
+    fn add(&mut self, field: fn(&mut Tally) -> &mut f64, lo: usize, hi: usize) {
+        let hi = hi.min(self.rows.len() - 1);
         if lo < hi {
-            v[lo] += 1.0;
-            v[hi] -= 1.0;
+            *field(&mut self.rows[lo]) += 1.0;
+            *field(&mut self.rows[hi]) -= 1.0;
         }
     }
 
     fn integrate(&mut self) {
-        for v in [
-            &mut self.a,
-            &mut self.b,
-            &mut self.c,
-            &mut self.d,
-            &mut self.e,
-            &mut self.f,
-        ] {
-            let mut acc = 0.0;
-            for x in v.iter_mut() {
-                acc += *x;
-                *x = acc;
-            }
-        }
-    }
-
-    fn sum(&self, other: &Steps) -> Steps {
-        let add = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(a, b)| a + b).collect();
-        Steps {
-            a: add(&self.a, &other.a),
-            b: add(&self.b, &other.b),
-            c: add(&self.c, &other.c),
-            d: add(&self.d, &other.d),
-            e: add(&self.e, &other.e),
-            f: add(&self.f, &other.f),
+        let mut acc = Tally::default();
+        for row in &mut self.rows {
+            acc = acc.plus(*row);
+            *row = acc;
         }
     }
 }
@@ -665,6 +659,15 @@ struct Cheapest {
 impl Cheapest {
     fn offer(&mut self, choice: Choice) {
         let key = |cost: f64| if cost.is_nan() { f64::INFINITY } else { cost };
+        // Most candidates lose to a full shortlist's last: reject them at once.
+        if self.choices.len() == self.keep
+            && self
+                .choices
+                .last()
+                .is_some_and(|last| key(last.cost) <= key(choice.cost))
+        {
+            return;
+        }
         let at = self.choices.partition_point(|c| key(c.cost) <= key(choice.cost));
         if at < self.keep {
             self.choices.insert(at, choice);
@@ -724,6 +727,7 @@ fn price_splits(
             [Steps::new(splits), Steps::new(splits)],
             [Steps::new(splits), Steps::new(splits)],
         ];
+        let mut any_hit = false;
         for &r in rays {
             let ray = &ctx.rays[r as usize];
             let mut facts = RaySplitFacts {
@@ -738,6 +742,7 @@ fn price_splits(
                     let bin = binning.bin(prims[p - start].centroid());
                     facts.lowest_hit_bin = facts.lowest_hit_bin.min(bin);
                     facts.highest_hit_end = facts.highest_hit_end.max(bin + 1);
+                    any_hit = true;
                 }
             }
             let negative = (ray.negative_bits() >> binning.axis) & 1;
@@ -746,29 +751,29 @@ fn price_splits(
             let f = &facts;
             // Left first: the left child is always visited; the right one
             // unless the left held a hit (i >= lowest_hit_bin).
-            Steps::add(&mut lf.a, 0, splits);
-            Steps::add(&mut lf.b, f.first_left_cross, splits);
-            Steps::add(&mut lf.c, 0, f.lowest_hit_bin);
-            Steps::add(&mut lf.d, 0, f.lowest_hit_bin.min(f.right_cross_end));
+            lf.add(|t| &mut t.a, 0, splits);
+            lf.add(|t| &mut t.b, f.first_left_cross, splits);
+            lf.add(|t| &mut t.c, 0, f.lowest_hit_bin);
+            lf.add(|t| &mut t.d, 0, f.lowest_hit_bin.min(f.right_cross_end));
             // The right child (bins above i) holds a hit while i is below the
             // highest hit bin; the left one from the lowest hit bin on.
             let right_holds_hit_below = f.highest_hit_end.saturating_sub(1);
-            Steps::add(&mut lf.e, f.first_left_cross.max(f.lowest_hit_bin), splits);
-            Steps::add(
-                &mut lf.f,
+            lf.add(|t| &mut t.e, f.first_left_cross.max(f.lowest_hit_bin), splits);
+            lf.add(
+                |t| &mut t.f,
                 0,
                 f.lowest_hit_bin.min(f.right_cross_end).min(right_holds_hit_below),
             );
             // Right first: the mirror image; the left child is visited once
             // the right one holds no hit.
             let left_visited_from = right_holds_hit_below;
-            Steps::add(&mut rf.c, 0, splits);
-            Steps::add(&mut rf.d, 0, f.right_cross_end);
-            Steps::add(&mut rf.a, left_visited_from, splits);
-            Steps::add(&mut rf.b, left_visited_from.max(f.first_left_cross), splits);
-            Steps::add(&mut rf.f, 0, f.right_cross_end.min(right_holds_hit_below));
-            Steps::add(
-                &mut rf.e,
+            rf.add(|t| &mut t.c, 0, splits);
+            rf.add(|t| &mut t.d, 0, f.right_cross_end);
+            rf.add(|t| &mut t.a, left_visited_from, splits);
+            rf.add(|t| &mut t.b, left_visited_from.max(f.first_left_cross), splits);
+            rf.add(|t| &mut t.f, 0, f.right_cross_end.min(right_holds_hit_below));
+            rf.add(
+                |t| &mut t.e,
                 left_visited_from.max(f.first_left_cross).max(f.lowest_hit_bin),
                 splits,
             );
@@ -779,21 +784,46 @@ fn price_splits(
             }
         }
         let [[lf_pos, lf_neg], [rf_pos, rf_neg]] = &steps;
-        // What a ray that hits inside each candidate child pays for it.
+        // What a ray that hits inside each candidate child pays for it (only
+        // read where one does; `powf` was a tenth of the build's time).
+        let price = |n: f64| {
+            if ctx.hit_exponent == 1.0 {
+                n
+            } else {
+                n.powf(ctx.hit_exponent)
+            }
+        };
         let hit_price: Vec<(f64, f64)> = (0..splits)
             .map(|i| {
                 let (nl, nr) = (f64::from(left_count[i]), f64::from(total - left_count[i]));
-                (nl.powf(ctx.hit_exponent), nr.powf(ctx.hit_exponent))
+                if any_hit {
+                    (price(nl), price(nr))
+                } else {
+                    (0.0, 0.0)
+                }
+            })
+            .collect();
+        // The SAH prior of each split, the same for every kernel.
+        let prior: Vec<f64> = (0..splits)
+            .map(|i| {
+                let (nl, nr) = (f64::from(left_count[i]), f64::from(total - left_count[i]));
+                let sah_cost = 2.0 * cb
+                    + cp * (nl * f64::from(left_box[i].half_area())
+                        + nr * f64::from(right_box[i].half_area()))
+                        / parent_area;
+                config.sah_weight * sah_cost
             })
             .collect();
         for &kernel in config.kernels.kernels() {
-            let s = match kernel {
-                Kernel::LeftFirst => lf_pos.sum(lf_neg),
-                Kernel::RightFirst => rf_pos.sum(rf_neg),
-                Kernel::FrontToBack => lf_pos.sum(rf_neg),
-                Kernel::BackToFront => rf_pos.sum(lf_neg),
+            // The rays heading in the axis's positive and negative directions.
+            let (pos, neg) = match kernel {
+                Kernel::LeftFirst => (lf_pos, lf_neg),
+                Kernel::RightFirst => (rf_pos, rf_neg),
+                Kernel::FrontToBack => (lf_pos, rf_neg),
+                Kernel::BackToFront => (rf_pos, lf_neg),
             };
             for i in 0..splits {
+                let s = pos.rows[i].plus(neg.rows[i]);
                 let (nl, nr) = (f64::from(left_count[i]), f64::from(total - left_count[i]));
                 if nl == 0.0 || nr == 0.0 {
                     continue;
@@ -801,25 +831,17 @@ fn price_splits(
                 let rays_cost = match config.cost_model {
                     CostModel::Gated => {
                         // The hitting rays are a subset of the crossing ones.
-                        debug_assert!(s.e[i] <= s.b[i] && s.f[i] <= s.d[i], "split {i}");
+                        debug_assert!(s.e <= s.b && s.f <= s.d, "split {i}");
                         let (hl, hr) = hit_price[i];
-                        cb * (s.a[i] + s.c[i])
-                            + cp * (nl * (s.b[i] - s.e[i])
-                                + hl * s.e[i]
-                                + nr * (s.d[i] - s.f[i])
-                                + hr * s.f[i])
+                        cb * (s.a + s.c) + cp * (nl * (s.b - s.e) + hl * s.e + nr * (s.d - s.f) + hr * s.f)
                     }
-                    CostModel::Literal => cp * (nl * s.a[i] + nr * s.c[i]),
+                    CostModel::Literal => cp * (nl * s.a + nr * s.c),
                 };
-                let sah_cost = 2.0 * cb
-                    + cp * (nl * f64::from(left_box[i].half_area())
-                        + nr * f64::from(right_box[i].half_area()))
-                        / parent_area;
                 best.offer(Choice {
                     binning: *binning,
                     last_left_bin: i,
                     kernel,
-                    cost: rays_cost + config.sah_weight * sah_cost,
+                    cost: rays_cost + prior[i],
                 });
             }
         }
