@@ -17,7 +17,7 @@ use srdh_core::{Axis, Kernel, Node, PreparedRay, Ray};
 use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
 
 /// Below this many rays a subtree is solved on one thread.
-const PARALLEL_RAYS: usize = 2048;
+const PARALLEL_RAYS: usize = 256;
 
 /// Box and triangle test costs of the cost model.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -207,23 +207,43 @@ impl Solver<'_> {
                 }
             }
         }
-        let cost_with = |order: (Kernel, Axis), j: usize, r: u32| {
+        // The node's cost for ray `j` with the left child first, and with the
+        // right child first.
+        let first_costs = |j: usize| {
             let (cl, cr) = (aligned[0][j], aligned[1][j]);
-            cb + if self.right_first(order, r) {
-                cr + if hits[1][j] { 0.0 } else { cl }
-            } else {
-                cl + if hits[0][j] { 0.0 } else { cr }
-            }
+            (
+                cb + cl + if hits[0][j] { 0.0 } else { cr },
+                cb + cr + if hits[1][j] { 0.0 } else { cl },
+            )
         };
         let mut order = current;
         if let Some(set) = self.set {
+            // An order sends all rays of one octant (direction signs) the same
+            // way, so it is priced from two sums per octant, not ray by ray.
             let any_visit = visits.iter().any(|&v| v);
-            let total = |k: (Kernel, Axis)| -> f64 {
-                cross
+            let mut by_octant = [None::<(f64, f64)>; 8];
+            for (j, &r) in cross.iter().enumerate() {
+                if !any_visit || visits[j] {
+                    let octant = (self.rays[r as usize].negative_bits() & 7) as usize;
+                    let (left, right) = first_costs(j);
+                    let sums = by_octant[octant].get_or_insert((0.0, 0.0));
+                    sums.0 += left;
+                    sums.1 += right;
+                }
+            }
+            let total = |(kernel, axis): (Kernel, Axis)| -> f64 {
+                by_octant
                     .iter()
                     .enumerate()
-                    .filter(|&(j, _)| !any_visit || visits[j])
-                    .map(|(j, &r)| cost_with(k, j, r))
+                    .filter_map(|(octant, sums)| {
+                        sums.map(|(left, right)| {
+                            if kernel.right_first((octant >> axis.index()) & 1 != 0) {
+                                right
+                            } else {
+                                left
+                            }
+                        })
+                    })
                     .sum()
             };
             if !cross.is_empty() {
@@ -247,7 +267,14 @@ impl Solver<'_> {
         cross
             .iter()
             .enumerate()
-            .map(|(j, &r)| cost_with(order, j, r))
+            .map(|(j, &r)| {
+                let (left, right) = first_costs(j);
+                if self.right_first(order, r) {
+                    right
+                } else {
+                    left
+                }
+            })
             .collect()
     }
 }
