@@ -349,9 +349,10 @@ pub struct HitPriceChoice {
 /// ray visits, with the subtrees no ray visits left as placeholders, whose
 /// cost for the training rays is known without building them (none visits
 /// them). The top whose training rays cost least wins, and only its
-/// placeholders get their SAH subtrees. A top took 0.10–0.28× the time of
-/// an SAH build on six of the shared scenes (cornell_box's 36 triangles are
-/// all fixed cost), so a second exponent adds that, not a second build.
+/// placeholders get their SAH subtrees. The tops are shaped in parallel; a
+/// second exponent added 0.00–0.34× the time of an SAH build to the stage
+/// on six of the shared scenes (cornell_box's 36 triangles are all fixed
+/// cost), not a second build.
 ///
 /// # Errors
 /// What [`build_srdh`] rejects.
