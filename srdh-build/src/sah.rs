@@ -313,18 +313,24 @@ pub(crate) fn best_split(
     let mut right_cost = vec![0.0f32; config.bins];
     for binning in binnings.iter().flatten() {
         let row = &bins.per_axis[binning.axis][..binning.bins];
+        // An empty bin changes neither side, so a split after it is the
+        // split before it: both sweeps pass over it (most bins of a small
+        // node are empty, and this sweep was the build's largest cost).
         let mut acc = EMPTY_BIN;
+        let mut right = f32::NAN;
         for i in (1..row.len()).rev() {
-            acc.bounds = acc.bounds.union(row[i].bounds);
-            acc.count += row[i].count;
-            right_cost[i] = if acc.count == 0 {
-                f32::NAN
-            } else {
-                acc.bounds.half_area() * acc.count as f32
-            };
+            if row[i].count > 0 {
+                acc.bounds = acc.bounds.union(row[i].bounds);
+                acc.count += row[i].count;
+                right = acc.bounds.half_area() * acc.count as f32;
+            }
+            right_cost[i] = right;
         }
         let mut left = EMPTY_BIN;
         for i in 0..row.len() - 1 {
+            if row[i].count == 0 {
+                continue;
+            }
             left.bounds = left.bounds.union(row[i].bounds);
             left.count += row[i].count;
             let right = right_cost[i + 1];

@@ -729,6 +729,8 @@ fn price_splits(
             [Steps::new(splits), Steps::new(splits)],
         ];
         let mut any_hit = false;
+        // Rays heading towards +axis and −axis.
+        let mut by_sign = [0usize; 2];
         for &r in rays {
             let ray = &ctx.rays[r as usize];
             let mut facts = RaySplitFacts {
@@ -747,6 +749,7 @@ fn price_splits(
                 }
             }
             let negative = (ray.negative_bits() >> binning.axis) & 1;
+            by_sign[negative as usize] += 1;
             let [lf, rf] = &mut steps;
             let (lf, rf) = (&mut lf[negative as usize], &mut rf[negative as usize]);
             let f = &facts;
@@ -815,7 +818,15 @@ fn price_splits(
                 config.sah_weight * sah_cost
             })
             .collect();
+        let one_heading = by_sign.contains(&0);
         for &kernel in config.kernels.kernels() {
+            // Where every ray heads the same way on the axis, front-to-back
+            // and back-to-front order the node as left- or right-first,
+            // offered before them, does: they price exactly the same and
+            // cannot displace them from a shortlist of one.
+            if keep == 1 && one_heading && matches!(kernel, Kernel::FrontToBack | Kernel::BackToFront) {
+                continue;
+            }
             // The rays heading in the axis's positive and negative directions.
             let (pos, neg) = match kernel {
                 Kernel::LeftFirst => (lf_pos, lf_neg),
@@ -824,6 +835,12 @@ fn price_splits(
                 Kernel::BackToFront => (rf_pos, lf_neg),
             };
             for i in 0..splits {
+                // After an empty bin the split is the one before it, with
+                // every count the same: it cannot displace that one from a
+                // shortlist of one.
+                if keep == 1 && i > 0 && row[i].count == 0 {
+                    continue;
+                }
                 let s = pos.rows[i].plus(neg.rows[i]);
                 let (nl, nr) = (f64::from(left_count[i]), f64::from(total - left_count[i]));
                 if nl == 0.0 || nr == 0.0 {
