@@ -246,23 +246,21 @@ impl Solver<'_> {
                     })
                     .sum()
             };
-            if !cross.is_empty() {
-                let mut best = total(current);
-                let mut worst = best;
-                for candidate in set.orders(current.1) {
-                    let c = total(candidate);
-                    worst = worst.max(c);
-                    if c < best {
-                        best = c;
-                        order = candidate;
-                    }
+            let mut best = total(current);
+            let mut worst = best;
+            for candidate in set.orders(current.1) {
+                let c = total(candidate);
+                worst = worst.max(c);
+                if c < best {
+                    best = c;
+                    order = candidate;
                 }
-                if best < worst {
-                    self.informed[node_index as usize].store(true, Ordering::Relaxed);
-                }
-                self.kernels[node_index as usize].store(order.0 as u8, Ordering::Relaxed);
-                self.axes[node_index as usize].store(order.1 as u8, Ordering::Relaxed);
             }
+            if best < worst {
+                self.informed[node_index as usize].store(true, Ordering::Relaxed);
+            }
+            self.kernels[node_index as usize].store(order.0 as u8, Ordering::Relaxed);
+            self.axes[node_index as usize].store(order.1 as u8, Ordering::Relaxed);
         }
         cross
             .iter()
