@@ -1302,17 +1302,7 @@ mod tests {
     /// ray hits largest first (as `Bvh::order_leaves_by_hits` does).
     #[test]
     fn shaped_leaves_order_triangles_by_hits_then_area() {
-        let legs = [1.0, 3.0, 2.0, 1.0];
-        let triangles: Vec<Triangle> = (0..4)
-            .map(|k| {
-                let (z, leg) = (k as f32, legs[k]);
-                let x = if k == 3 { 0.0 } else { 10.0 };
-                Triangle::new([x, 0.0, z], [x + leg, 0.0, z], [x, leg, z])
-            })
-            .collect();
-        let rays: Vec<Ray> = (0..5)
-            .map(|i| Ray::new([0.1 + 0.1 * i as f32, 0.1, 5.0], [0.0, 0.0, -4.0], 0.0, 1.0))
-            .collect();
+        let (triangles, rays) = crate::tree::tests::stacked_triangles();
         let sah = SahConfig {
             max_leaf_size: 4,
             traversal_cost: 100.0,

@@ -282,23 +282,32 @@ pub fn doubled_area(triangle: &Triangle) -> f32 {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use crate::allhits::AllHits;
     use crate::sah::{build_sah, SahConfig};
     use srdh_core::{occluded, BvhView, Ray, Triangle};
 
-    #[test]
-    fn ordering_leaves_by_hits_keeps_the_tree_and_puts_the_frequent_occluder_first() {
-        // One leaf of four stacked right triangles; rays hit only z = 3, the
-        // others (legs 1, 3 and 2) no ray meets.
+    /// Four stacked right triangles that fit one leaf, and five rays that hit
+    /// only the last (z = 3); the others (legs 1, 3 and 2) no ray meets, so a
+    /// leaf of them in hit-then-area order is `[3, 1, 2, 0]`.
+    pub(crate) fn stacked_triangles() -> (Vec<Triangle>, Vec<Ray>) {
         let legs = [1.0, 3.0, 2.0, 1.0];
-        let tris: Vec<Triangle> = (0..4)
+        let triangles = (0..4)
             .map(|k| {
                 let (z, leg) = (k as f32, legs[k]);
                 let x = if k == 3 { 0.0 } else { 10.0 };
                 Triangle::new([x, 0.0, z], [x + leg, 0.0, z], [x, leg, z])
             })
             .collect();
+        let rays = (0..5)
+            .map(|i| Ray::new([0.1 + 0.1 * i as f32, 0.1, 5.0], [0.0, 0.0, -4.0], 0.0, 1.0))
+            .collect();
+        (triangles, rays)
+    }
+
+    #[test]
+    fn ordering_leaves_by_hits_keeps_the_tree_and_puts_the_frequent_occluder_first() {
+        let (tris, rays) = stacked_triangles();
         let mut bvh = build_sah(
             &tris,
             &SahConfig {
@@ -309,9 +318,6 @@ mod tests {
         )
         .unwrap();
         assert_eq!(bvh.nodes().len(), 1, "one leaf");
-        let rays: Vec<Ray> = (0..5)
-            .map(|i| Ray::new([0.1 + 0.1 * i as f32, 0.1, 5.0], [0.0, 0.0, -4.0], 0.0, 1.0))
-            .collect();
         let hits = AllHits::trace(&bvh, &rays);
         let before: Vec<bool> = rays.iter().map(|r| occluded(&bvh.view(), r)).collect();
         bvh.order_leaves_by_hits(&hits);
