@@ -235,16 +235,26 @@ pub(crate) const EMPTY_BIN: Bin = Bin {
 /// Counts and bounds per bin on each binnable axis (as many bins as the
 /// axis's binning has: a node is binned once per build level, so filling
 /// [`MAX_BINS`] per axis, 36 KiB, where 32 are used was most of the work).
+/// The three axes' rows share one allocation (a build makes one per node).
 #[derive(Clone)]
 pub(crate) struct Bins {
-    pub(crate) per_axis: [Vec<Bin>; 3],
+    bins: Vec<Bin>,
+    /// Bins per row.
+    stride: usize,
 }
 
 impl Bins {
     fn empty(binnings: &[Option<Binning>; 3]) -> Bins {
+        let stride = binnings.iter().flatten().map(|b| b.bins).max().unwrap_or(0);
         Bins {
-            per_axis: binnings.map(|b| vec![EMPTY_BIN; b.map_or(0, |b| b.bins)]),
+            bins: vec![EMPTY_BIN; 3 * stride],
+            stride,
         }
+    }
+
+    /// The bins of `binning`'s axis.
+    pub(crate) fn row(&self, binning: &Binning) -> &[Bin] {
+        &self.bins[binning.axis * self.stride..][..binning.bins]
     }
 
     /// Bin `prims` (in parallel when there are many).
@@ -269,7 +279,7 @@ impl Bins {
         for p in prims {
             let c = p.centroid();
             for b in binnings.iter().flatten() {
-                let bin = &mut self.per_axis[b.axis][b.bin(c)];
+                let bin = &mut self.bins[b.axis * self.stride + b.bin(c)];
                 bin.bounds = bin.bounds.union(p.bounds);
                 bin.count += 1;
             }
@@ -277,11 +287,9 @@ impl Bins {
     }
 
     fn merge(mut self, other: Bins) -> Bins {
-        for (mine, theirs) in self.per_axis.iter_mut().zip(other.per_axis.iter()) {
-            for (a, b) in mine.iter_mut().zip(theirs) {
-                a.bounds = a.bounds.union(b.bounds);
-                a.count += b.count;
-            }
+        for (a, b) in self.bins.iter_mut().zip(&other.bins) {
+            a.bounds = a.bounds.union(b.bounds);
+            a.count += b.count;
         }
         self
     }
@@ -309,10 +317,11 @@ pub(crate) fn best_split(
     let parent_area = bounds.half_area();
     let mut best: Option<Split> = None;
     // right_cost[i]: area × count of bins i.. (the right side of split i);
-    // every entry read is written first, on each axis.
-    let mut right_cost = vec![0.0f32; config.bins];
+    // every entry read is written first, on each axis (on the stack: 1 KiB
+    // to clear costs less than an allocation).
+    let mut right_cost = [0.0f32; MAX_BINS];
     for binning in binnings.iter().flatten() {
-        let row = &bins.per_axis[binning.axis][..binning.bins];
+        let row = bins.row(binning);
         // An empty bin changes neither side, so a split after it is the
         // split before it: both sweeps pass over it (most bins of a small
         // node are empty, and this sweep was the build's largest cost).

@@ -619,6 +619,12 @@ impl Steps {
         }
     }
 
+    /// Zero, for `splits` split positions.
+    fn reset(&mut self, splits: usize) {
+        self.rows.clear();
+        self.rows.resize(splits + 1, Tally::default());
+    }
+
     /// Add 1 to `field` on `lo..hi` (clamped to the split range).
     fn add(&mut self, field: fn(&mut Tally) -> &mut f64, lo: usize, hi: usize) {
         let hi = hi.min(self.rows.len() - 1);
@@ -703,12 +709,23 @@ fn price_splits(
         keep,
         choices: Vec::with_capacity(keep + 1),
     };
+    // Per split position, refilled for each axis (a build prices thousands
+    // of nodes, most with few rays, so allocations were a tenth of its work).
+    let mut left_box: Vec<Aabb> = Vec::new();
+    let mut left_count: Vec<u32> = Vec::new();
+    let mut right_box: Vec<Aabb> = Vec::new();
+    let mut hit_price: Vec<(f64, f64)> = Vec::new();
+    let mut prior: Vec<f64> = Vec::new();
+    // [left-first, right-first] × [direction positive, negative] on the axis.
+    let mut steps = [[Steps::new(0), Steps::new(0)], [Steps::new(0), Steps::new(0)]];
     for binning in binnings.iter().flatten() {
-        let row = &bins.per_axis[binning.axis][..binning.bins];
+        let row = bins.row(binning);
         let splits = row.len() - 1;
         // Left boxes grow and right boxes shrink with the split position.
-        let mut left_box = vec![Aabb::EMPTY; splits];
-        let mut left_count = vec![0u32; splits];
+        left_box.clear();
+        left_box.resize(splits, Aabb::EMPTY);
+        left_count.clear();
+        left_count.resize(splits, 0);
         let mut acc = sah::EMPTY_BIN;
         for i in 0..splits {
             acc.bounds = acc.bounds.union(row[i].bounds);
@@ -716,18 +733,17 @@ fn price_splits(
             left_box[i] = acc.bounds;
             left_count[i] = acc.count;
         }
-        let mut right_box = vec![Aabb::EMPTY; splits];
+        right_box.clear();
+        right_box.resize(splits, Aabb::EMPTY);
         let mut acc = sah::EMPTY_BIN;
         for i in (0..splits).rev() {
             acc.bounds = acc.bounds.union(row[i + 1].bounds);
             right_box[i] = acc.bounds;
         }
         let total = prims.len() as u32;
-        // [left-first, right-first] × [direction positive, negative] on this axis.
-        let mut steps = [
-            [Steps::new(splits), Steps::new(splits)],
-            [Steps::new(splits), Steps::new(splits)],
-        ];
+        for s in steps.iter_mut().flatten() {
+            s.reset(splits);
+        }
         let mut any_hit = false;
         // Rays heading towards +axis and −axis.
         let mut by_sign = [0usize; 2];
@@ -797,27 +813,24 @@ fn price_splits(
                 n.powf(ctx.hit_exponent)
             }
         };
-        let hit_price: Vec<(f64, f64)> = (0..splits)
-            .map(|i| {
-                let (nl, nr) = (f64::from(left_count[i]), f64::from(total - left_count[i]));
-                if any_hit {
-                    (price(nl), price(nr))
-                } else {
-                    (0.0, 0.0)
-                }
-            })
-            .collect();
+        hit_price.clear();
+        hit_price.extend((0..splits).map(|i| {
+            let (nl, nr) = (f64::from(left_count[i]), f64::from(total - left_count[i]));
+            if any_hit {
+                (price(nl), price(nr))
+            } else {
+                (0.0, 0.0)
+            }
+        }));
         // The SAH prior of each split, the same for every kernel.
-        let prior: Vec<f64> = (0..splits)
-            .map(|i| {
-                let (nl, nr) = (f64::from(left_count[i]), f64::from(total - left_count[i]));
-                let sah_cost = 2.0 * cb
-                    + cp * (nl * f64::from(left_box[i].half_area())
-                        + nr * f64::from(right_box[i].half_area()))
-                        / parent_area;
-                config.sah_weight * sah_cost
-            })
-            .collect();
+        prior.clear();
+        prior.extend((0..splits).map(|i| {
+            let (nl, nr) = (f64::from(left_count[i]), f64::from(total - left_count[i]));
+            let sah_cost = 2.0 * cb
+                + cp * (nl * f64::from(left_box[i].half_area()) + nr * f64::from(right_box[i].half_area()))
+                    / parent_area;
+            config.sah_weight * sah_cost
+        }));
         let one_heading = by_sign.contains(&0);
         for &kernel in config.kernels.kernels() {
             // Where every ray heads the same way on the axis, front-to-back
