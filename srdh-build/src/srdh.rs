@@ -644,15 +644,17 @@ impl Steps {
 }
 
 /// Where one ray's step functions change, on one axis.
+/// Positions index the node's priced splits, in order.
 struct RaySplitFacts {
     /// First split whose left box the ray crosses (`splits` if none).
     first_left_cross: usize,
     /// One past the last split whose right box the ray crosses (0 if none).
     right_cross_end: usize,
-    /// Lowest bin holding a triangle the ray hits (`usize::MAX` if none).
-    lowest_hit_bin: usize,
-    /// One past the highest bin holding a hit (0 if none).
-    highest_hit_end: usize,
+    /// First split whose left side holds a triangle the ray hits
+    /// (`usize::MAX` if none).
+    first_left_hit: usize,
+    /// The splits below this one hold a hit on their right side (0 if none).
+    right_hit_end: usize,
 }
 
 /// The `keep` cheapest candidates, cheapest first (the first found of
@@ -711,6 +713,7 @@ fn price_splits(
     };
     // Per split position, refilled for each axis (a build prices thousands
     // of nodes, most with few rays, so allocations were a tenth of its work).
+    let mut cut: Vec<usize> = Vec::new();
     let mut left_box: Vec<Aabb> = Vec::new();
     let mut left_count: Vec<u32> = Vec::new();
     let mut right_box: Vec<Aabb> = Vec::new();
@@ -720,24 +723,43 @@ fn price_splits(
     let mut steps = [[Steps::new(0), Steps::new(0)], [Steps::new(0), Steps::new(0)]];
     for binning in binnings.iter().flatten() {
         let row = bins.row(binning);
-        let splits = row.len() - 1;
+        // The splits priced, by the last bin of their left side. With a
+        // shortlist of one, only those after a non-empty bin but the last: a
+        // split after an empty bin is the one before it, every count the
+        // same, and cannot displace it; outside these a side is empty. (Most
+        // bins of a small node are empty.) A longer shortlist, the
+        // look-ahead's, prices every position, equal ones included.
+        cut.clear();
+        if keep == 1 {
+            let last = row.iter().rposition(|b| b.count > 0).unwrap_or(0);
+            cut.extend((0..last).filter(|&b| row[b].count > 0));
+        } else {
+            cut.extend(0..row.len() - 1);
+        }
+        let splits = cut.len();
+        // Split position of the first split whose left side holds `bin`.
+        let position_of = |bin: usize| cut.partition_point(|&b| b < bin);
         // Left boxes grow and right boxes shrink with the split position.
         left_box.clear();
-        left_box.resize(splits, Aabb::EMPTY);
         left_count.clear();
-        left_count.resize(splits, 0);
         let mut acc = sah::EMPTY_BIN;
-        for i in 0..splits {
-            acc.bounds = acc.bounds.union(row[i].bounds);
-            acc.count += row[i].count;
-            left_box[i] = acc.bounds;
-            left_count[i] = acc.count;
+        for (b, bin) in row.iter().enumerate().take(cut.last().map_or(0, |&l| l + 1)) {
+            acc.bounds = acc.bounds.union(bin.bounds);
+            acc.count += bin.count;
+            if cut[left_box.len()] == b {
+                left_box.push(acc.bounds);
+                left_count.push(acc.count);
+            }
         }
         right_box.clear();
         right_box.resize(splits, Aabb::EMPTY);
         let mut acc = sah::EMPTY_BIN;
+        let mut next = row.len();
         for i in (0..splits).rev() {
-            acc.bounds = acc.bounds.union(row[i + 1].bounds);
+            while next > cut[i] + 1 {
+                next -= 1;
+                acc.bounds = acc.bounds.union(row[next].bounds);
+            }
             right_box[i] = acc.bounds;
         }
         let total = prims.len() as u32;
@@ -749,40 +771,42 @@ fn price_splits(
         let mut by_sign = [0usize; 2];
         for &r in rays {
             let ray = &ctx.rays[r as usize];
-            let mut facts = RaySplitFacts {
-                first_left_cross: left_box.partition_point(|b| !crosses(ray, b)),
-                right_cross_end: right_box.partition_point(|b| crosses(ray, b)),
-                lowest_hit_bin: usize::MAX,
-                highest_hit_end: 0,
-            };
+            let mut hit_bins: Option<(usize, usize)> = None;
             for &t in ctx.hits.hits(r as usize) {
                 let p = ctx.position(t);
                 if (start..end).contains(&p) {
                     let bin = binning.bin(prims[p - start].centroid());
-                    facts.lowest_hit_bin = facts.lowest_hit_bin.min(bin);
-                    facts.highest_hit_end = facts.highest_hit_end.max(bin + 1);
+                    let (low, high) = hit_bins.get_or_insert((bin, bin));
+                    *low = (*low).min(bin);
+                    *high = (*high).max(bin);
                     any_hit = true;
                 }
             }
+            let facts = RaySplitFacts {
+                first_left_cross: left_box.partition_point(|b| !crosses(ray, b)),
+                right_cross_end: right_box.partition_point(|b| crosses(ray, b)),
+                first_left_hit: hit_bins.map_or(usize::MAX, |(low, _)| position_of(low)),
+                right_hit_end: hit_bins.map_or(0, |(_, high)| position_of(high)),
+            };
             let negative = (ray.negative_bits() >> binning.axis) & 1;
             by_sign[negative as usize] += 1;
             let [lf, rf] = &mut steps;
             let (lf, rf) = (&mut lf[negative as usize], &mut rf[negative as usize]);
             let f = &facts;
             // Left first: the left child is always visited; the right one
-            // unless the left held a hit (i >= lowest_hit_bin).
+            // unless the left held a hit (i >= first_left_hit).
             lf.add(|t| &mut t.a, 0, splits);
             lf.add(|t| &mut t.b, f.first_left_cross, splits);
-            lf.add(|t| &mut t.c, 0, f.lowest_hit_bin);
-            lf.add(|t| &mut t.d, 0, f.lowest_hit_bin.min(f.right_cross_end));
-            // The right child (bins above i) holds a hit while i is below the
-            // highest hit bin; the left one from the lowest hit bin on.
-            let right_holds_hit_below = f.highest_hit_end.saturating_sub(1);
-            lf.add(|t| &mut t.e, f.first_left_cross.max(f.lowest_hit_bin), splits);
+            lf.add(|t| &mut t.c, 0, f.first_left_hit);
+            lf.add(|t| &mut t.d, 0, f.first_left_hit.min(f.right_cross_end));
+            // The right child holds a hit below `right_hit_end`, the left
+            // one from `first_left_hit` on.
+            let right_holds_hit_below = f.right_hit_end;
+            lf.add(|t| &mut t.e, f.first_left_cross.max(f.first_left_hit), splits);
             lf.add(
                 |t| &mut t.f,
                 0,
-                f.lowest_hit_bin.min(f.right_cross_end).min(right_holds_hit_below),
+                f.first_left_hit.min(f.right_cross_end).min(right_holds_hit_below),
             );
             // Right first: the mirror image; the left child is visited once
             // the right one holds no hit.
@@ -794,7 +818,7 @@ fn price_splits(
             rf.add(|t| &mut t.f, 0, f.right_cross_end.min(right_holds_hit_below));
             rf.add(
                 |t| &mut t.e,
-                left_visited_from.max(f.first_left_cross).max(f.lowest_hit_bin),
+                left_visited_from.max(f.first_left_cross).max(f.first_left_hit),
                 splits,
             );
         }
@@ -848,12 +872,6 @@ fn price_splits(
                 Kernel::BackToFront => (rf_pos, lf_neg),
             };
             for i in 0..splits {
-                // After an empty bin the split is the one before it, with
-                // every count the same: it cannot displace that one from a
-                // shortlist of one.
-                if keep == 1 && i > 0 && row[i].count == 0 {
-                    continue;
-                }
                 let s = pos.rows[i].plus(neg.rows[i]);
                 let (nl, nr) = (f64::from(left_count[i]), f64::from(total - left_count[i]));
                 if nl == 0.0 || nr == 0.0 {
@@ -870,7 +888,7 @@ fn price_splits(
                 };
                 best.offer(Choice {
                     binning: *binning,
-                    last_left_bin: i,
+                    last_left_bin: cut[i],
                     kernel,
                     cost: rays_cost + prior[i],
                 });
