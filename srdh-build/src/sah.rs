@@ -232,10 +232,10 @@ pub(crate) const EMPTY_BIN: Bin = Bin {
     count: 0,
 };
 
-/// Counts and bounds per bin on each binnable axis (as many bins as the
-/// axis's binning has: a node is binned once per build level, so filling
-/// [`MAX_BINS`] per axis, 36 KiB, where 32 are used was most of the work).
-/// The three axes' rows share one allocation (a build makes one per node).
+/// Counts and bounds per bin on each binnable axis, as many per row as the
+/// node's binnings have (filling [`MAX_BINS`] per axis, 36 KiB, where 32 are
+/// used was a third of the build's time). The three rows share one
+/// allocation (a build makes one per node).
 #[derive(Clone)]
 pub(crate) struct Bins {
     bins: Vec<Bin>,

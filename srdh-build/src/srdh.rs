@@ -98,7 +98,7 @@ use crate::sah::{
     self, bounds_of, levels_needed, median_split, partition, Binning, Bins, BuildError, Prim, SahConfig,
     PARALLEL_THRESHOLD,
 };
-use crate::tree::{doubled_area, Aabb, BuildNode, Bvh};
+use crate::tree::{doubled_area, leaf_order, Aabb, BuildNode, Bvh};
 use rayon::prelude::*;
 use srdh_core::{Axis, Kernel, PreparedRay, Ray, Triangle};
 use std::ops::Range;
@@ -294,9 +294,9 @@ struct Context<'a> {
     hit_exponent: f64,
     rays: &'a [PreparedRay],
     hits: &'a AllHits,
-    /// Input triangle → its [`doubled_area`], which orders a leaf's
-    /// triangles the rays do not tell apart.
-    areas: &'a [f32],
+    /// The input triangles (their areas order a leaf's triangles the rays do
+    /// not tell apart).
+    triangles: &'a [Triangle],
     /// Input triangle → its current index in the primitive array. Each subtree
     /// writes only its own triangles' entries, which always stay inside the
     /// subtree's range, so readers elsewhere can tell "not mine" regardless of
@@ -397,7 +397,6 @@ pub fn build_srdh_reported(
         )));
     }
     let prims = sah::prepare(triangles, &config.sah)?;
-    let areas: Vec<f32> = triangles.iter().map(doubled_area).collect();
     let prepared: Vec<PreparedRay> = rays.par_iter().map(PreparedRay::new).collect();
     let exponents = config.hit_exponents.as_slice();
     // Each top reorders its own copy of the primitives; the last takes the
@@ -407,7 +406,7 @@ pub fn build_srdh_reported(
     let tops: Vec<Top> = copies
         .into_par_iter()
         .zip(exponents)
-        .map(|(prims, &hit_exponent)| build_top(config, hit_exponent, &prepared, hits, &areas, prims))
+        .map(|(prims, &hit_exponent)| build_top(config, hit_exponent, &prepared, hits, triangles, prims))
         .collect();
     let mut training_costs = [0.0; HitExponents::MAX];
     for (slot, top) in training_costs.iter_mut().zip(&tops) {
@@ -474,7 +473,7 @@ fn build_top(
     hit_exponent: f64,
     rays: &[PreparedRay],
     hits: &AllHits,
-    areas: &[f32],
+    triangles: &[Triangle],
     mut prims: Vec<Prim>,
 ) -> Top {
     let ctx = Context {
@@ -482,7 +481,7 @@ fn build_top(
         hit_exponent,
         rays,
         hits,
-        areas,
+        triangles,
         position: (0..prims.len() as u32).map(AtomicU32::new).collect(),
     };
     if prims.is_empty() {
@@ -607,18 +606,12 @@ impl Tally {
 /// A [`Tally`] per split position, stored as a difference array until
 /// [`Steps::integrate`] (one allocation per kernel and ray direction: a
 /// node prices up to 256 bins on three axes, and most nodes have few rays).
-#[derive(Clone)]
+#[derive(Clone, Default)]
 struct Steps {
     rows: Vec<Tally>,
 }
 
 impl Steps {
-    fn new(splits: usize) -> Steps {
-        Steps {
-            rows: vec![Tally::default(); splits + 1],
-        }
-    }
-
     /// Zero, for `splits` split positions.
     fn reset(&mut self, splits: usize) {
         self.rows.clear();
@@ -711,8 +704,7 @@ fn price_splits(
         keep,
         choices: Vec::with_capacity(keep + 1),
     };
-    // Per split position, refilled for each axis (a build prices thousands
-    // of nodes, most with few rays, so allocations were a tenth of its work).
+    // Per split position, refilled for each axis rather than allocated anew.
     let mut cut: Vec<usize> = Vec::new();
     let mut left_box: Vec<Aabb> = Vec::new();
     let mut left_count: Vec<u32> = Vec::new();
@@ -720,7 +712,7 @@ fn price_splits(
     let mut hit_price: Vec<(f64, f64)> = Vec::new();
     let mut prior: Vec<f64> = Vec::new();
     // [left-first, right-first] × [direction positive, negative] on the axis.
-    let mut steps = [[Steps::new(0), Steps::new(0)], [Steps::new(0), Steps::new(0)]];
+    let mut steps: [[Steps; 2]; 2] = Default::default();
     for binning in binnings.iter().flatten() {
         let row = bins.row(binning);
         // The splits priced, by the last bin of their left side. With a
@@ -743,13 +735,15 @@ fn price_splits(
         left_box.clear();
         left_count.clear();
         let mut acc = sah::EMPTY_BIN;
-        for (b, bin) in row.iter().enumerate().take(cut.last().map_or(0, |&l| l + 1)) {
-            acc.bounds = acc.bounds.union(bin.bounds);
-            acc.count += bin.count;
-            if cut[left_box.len()] == b {
-                left_box.push(acc.bounds);
-                left_count.push(acc.count);
+        let mut next = 0;
+        for &last_left in &cut {
+            while next <= last_left {
+                acc.bounds = acc.bounds.union(row[next].bounds);
+                acc.count += row[next].count;
+                next += 1;
             }
+            left_box.push(acc.bounds);
+            left_count.push(acc.count);
         }
         right_box.clear();
         right_box.resize(splits, Aabb::EMPTY);
@@ -801,21 +795,20 @@ fn price_splits(
             lf.add(|t| &mut t.d, 0, f.first_left_hit.min(f.right_cross_end));
             // The right child holds a hit below `right_hit_end`, the left
             // one from `first_left_hit` on.
-            let right_holds_hit_below = f.right_hit_end;
             lf.add(|t| &mut t.e, f.first_left_cross.max(f.first_left_hit), splits);
             lf.add(
                 |t| &mut t.f,
                 0,
-                f.first_left_hit.min(f.right_cross_end).min(right_holds_hit_below),
+                f.first_left_hit.min(f.right_cross_end).min(f.right_hit_end),
             );
             // Right first: the mirror image; the left child is visited once
             // the right one holds no hit.
-            let left_visited_from = right_holds_hit_below;
+            let left_visited_from = f.right_hit_end;
             rf.add(|t| &mut t.c, 0, splits);
             rf.add(|t| &mut t.d, 0, f.right_cross_end);
             rf.add(|t| &mut t.a, left_visited_from, splits);
             rf.add(|t| &mut t.b, left_visited_from.max(f.first_left_cross), splits);
-            rf.add(|t| &mut t.f, 0, f.right_cross_end.min(right_holds_hit_below));
+            rf.add(|t| &mut t.f, 0, f.right_cross_end.min(f.right_hit_end));
             rf.add(
                 |t| &mut t.e,
                 left_visited_from.max(f.first_left_cross).max(f.first_left_hit),
@@ -913,13 +906,12 @@ fn price_leaf(ctx: &Context<'_>, prims: &mut [Prim], start: usize, rays: &[u32])
             }
         }
     }
-    let mut keyed: Vec<(u32, Prim)> = frequency.into_iter().zip(prims.iter().copied()).collect();
-    let area = |p: &Prim| ctx.areas[p.index as usize];
-    keyed.sort_by(|(fa, a), (fb, b)| {
-        fb.cmp(fa)
-            .then_with(|| area(b).total_cmp(&area(a)))
-            .then(a.index.cmp(&b.index))
-    });
+    let mut keyed: Vec<((u32, f32), Prim)> = frequency
+        .into_iter()
+        .zip(prims.iter())
+        .map(|(f, p)| ((f, doubled_area(&ctx.triangles[p.index as usize])), *p))
+        .collect();
+    keyed.sort_by(|(ka, a), (kb, b)| leaf_order(*ka, *kb).then(a.index.cmp(&b.index)));
     for (slot, (_, p)) in prims.iter_mut().zip(keyed) {
         *slot = p;
     }

@@ -202,17 +202,13 @@ impl Bvh {
         }
         for node in self.nodes.iter().filter(|n| n.is_leaf()) {
             let range = node.index as usize..(node.index + node.triangle_count()) as usize;
-            let mut leaf: Vec<(u32, Triangle)> = self.source_index[range.clone()]
+            let mut leaf: Vec<((u32, f32), u32, Triangle)> = self.source_index[range.clone()]
                 .iter()
-                .copied()
-                .zip(self.triangles[range.clone()].iter().copied())
+                .zip(&self.triangles[range.clone()])
+                .map(|(&source, t)| ((count[source as usize], doubled_area(t)), source, *t))
                 .collect();
-            leaf.sort_by(|x, y| {
-                count[y.0 as usize]
-                    .cmp(&count[x.0 as usize])
-                    .then_with(|| doubled_area(&y.1).total_cmp(&doubled_area(&x.1)))
-            });
-            for (i, (source, triangle)) in range.zip(leaf) {
+            leaf.sort_by(|x, y| leaf_order(x.0, y.0));
+            for (i, (_, source, triangle)) in range.zip(leaf) {
                 self.source_index[i] = source;
                 self.triangles[i] = triangle;
             }
@@ -279,6 +275,12 @@ fn flatten(node: &BuildNode, slot: usize, nodes: &mut Vec<Node>) {
 pub fn doubled_area(triangle: &Triangle) -> f32 {
     let [a, b, c] = triangle.v.map(glam::Vec3::from_array);
     (b - a).cross(c - a).length()
+}
+
+/// The order of a leaf's triangles, each keyed by (times hit, its
+/// [`doubled_area`]): most hit first, then the larger.
+pub(crate) fn leaf_order((hits_a, area_a): (u32, f32), (hits_b, area_b): (u32, f32)) -> std::cmp::Ordering {
+    hits_b.cmp(&hits_a).then_with(|| area_b.total_cmp(&area_a))
 }
 
 #[cfg(test)]
