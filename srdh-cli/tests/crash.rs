@@ -63,6 +63,9 @@ enum Outcome {
     KilledOldKept,
     /// Killed while running, with a temporary left behind.
     KilledTemporaryLeft,
+    /// Killed after the rename, before the process exited (it prints its
+    /// report and frees the tree): the output is the complete new blob.
+    KilledAfterRename,
     /// The bake finished before the kill: the output is the new blob.
     Finished,
 }
@@ -107,13 +110,14 @@ fn kill_at(trigger: Trigger, out: &Path, previous: Option<&[u8]>, full: &[u8]) -
             Some(full),
             "a finished bake must leave the new blob"
         );
-    } else {
+    } else if now.as_deref() != Some(full) {
         assert_eq!(
             now.as_deref(),
             previous,
-            "killed at {trigger:?}: the output must be the previous blob or absent"
+            "killed at {trigger:?}: the output must be the previous blob (or absent) or the complete new one"
         );
     }
+    let renamed = !finished && now.as_deref() == Some(full) && previous != Some(full);
     if let Some(bytes) = &now {
         assert!(srdh_core::BvhView::from_bytes(&aligned(bytes)).is_ok());
     }
@@ -133,10 +137,11 @@ fn kill_at(trigger: Trigger, out: &Path, previous: Option<&[u8]>, full: &[u8]) -
         );
     }
     assert_nothing_else(dir, &["out.srdh", "full.srdh"]);
-    match (finished, left.is_empty()) {
-        (true, _) => Outcome::Finished,
-        (false, true) => Outcome::KilledOldKept,
-        (false, false) => Outcome::KilledTemporaryLeft,
+    match (finished, renamed, left.is_empty()) {
+        (true, _, _) => Outcome::Finished,
+        (false, true, _) => Outcome::KilledAfterRename,
+        (false, false, true) => Outcome::KilledOldKept,
+        (false, false, false) => Outcome::KilledTemporaryLeft,
     }
 }
 
@@ -211,7 +216,11 @@ fn a_killed_bake_leaves_the_previous_blob_or_the_complete_new_one() {
     for (trigger, outcome) in triggers.iter().zip(&outcomes) {
         eprintln!("  {trigger:?}: {outcome:?}");
     }
-    let killed = outcomes.iter().filter(|o| **o != Outcome::Finished).count();
+    // Only kills before the rename test that the old blob survives.
+    let killed = outcomes
+        .iter()
+        .filter(|o| matches!(o, Outcome::KilledOldKept | Outcome::KilledTemporaryLeft))
+        .count();
     assert!(killed >= 5, "too few kills hit a running bake: {outcomes:?}");
     if !outcomes.contains(&Outcome::KilledTemporaryLeft) {
         eprintln!("note: no kill landed inside the final write this time");
