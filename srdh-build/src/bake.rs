@@ -127,8 +127,8 @@ pub struct BakeTimes {
     pub final_s: f64,
     /// Training rays made.
     pub train_rays: usize,
-    /// The hit price exponent the SRDH build kept (`srdh` only).
-    pub hit_exponent: Option<f64>,
+    /// The hit price (and kernel axes) the SRDH build kept (`srdh` only).
+    pub hit_price: Option<HitPriceChoice>,
 }
 
 /// Bake `scene` with `config`: the SAH tree, and for the ray-driven methods
@@ -165,7 +165,7 @@ pub fn bake_timed(scene: &Scene, config: &BakeConfig) -> Result<(Bvh, BakeTimes)
         _ => {
             drop(sah);
             let (bvh, choice) = srdh_stage(scene, &rays, &hits, config)?;
-            times.hit_exponent = Some(choice.hit_exponent);
+            times.hit_price = Some(choice);
             bvh
         }
     };

@@ -85,6 +85,17 @@ pub struct KeptHitExponents {
     pub srdh_perfect: Option<f64>,
 }
 
+/// The axis the direction kernels of each SRDH build's kept top were priced
+/// on: `"split"` or `"any"` (see [`crate::srdh::KernelAxes`]; `srdh-lr` has
+/// no direction kernels).
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct KeptKernelAxes {
+    /// `srdh-all`.
+    pub srdh_all: &'static str,
+    /// `srdh-perfect`, when it was built.
+    pub srdh_perfect: Option<&'static str>,
+}
+
 /// One method's results on the test rays.
 #[derive(Clone, Debug, Serialize)]
 pub struct MethodResult {
@@ -127,6 +138,8 @@ pub struct BenchReport {
     pub stages: Stages,
     /// The hit price each SRDH build kept.
     pub hit_exponents_kept: KeptHitExponents,
+    /// The kernel axes each SRDH build with direction kernels kept.
+    pub kernel_axes_kept: KeptKernelAxes,
 }
 
 impl BenchReport {
@@ -283,6 +296,7 @@ pub fn run_bench(
         build_s: preprocessing + ordered_s,
     });
     let mut kept = KeptHitExponents::default();
+    let mut kept_axes = KeptKernelAxes::default();
     let srdh = |rays: &[Ray], hits: &AllHits, set: KernelSet| srdh_stage(scene, rays, hits, &bake(set));
     progress.stage("SRDH build (lr kernels)");
     let (lr, srdh_lr_s) = timed(|| srdh(&train, &hits, KernelSet::Lr));
@@ -299,6 +313,7 @@ pub fn run_bench(
     stages.srdh_all_s = srdh_all_s;
     let (all, choice) = all?;
     kept.srdh_all = choice.hit_exponent;
+    kept_axes.srdh_all = choice.kernel_axes_name();
     candidates.push(Candidate {
         name: "srdh-all",
         bvh: all,
@@ -312,6 +327,7 @@ pub fn run_bench(
         });
         let (perfect, choice) = perfect?;
         kept.srdh_perfect = Some(choice.hit_exponent);
+        kept_axes.srdh_perfect = Some(choice.kernel_axes_name());
         candidates.push(Candidate {
             name: "srdh-perfect",
             bvh: perfect,
@@ -369,6 +385,7 @@ pub fn run_bench(
         methods,
         stages,
         hit_exponents_kept: kept,
+        kernel_axes_kept: kept_axes,
     })
 }
 

@@ -81,13 +81,29 @@
 //!   sibenik's stage took 2.0× and 4.0× its SAH build (one run each) for at
 //!   most 0.6 points. Four candidates miss cornell_box's better tree for
 //!   `all`.
-//! - **Kernel axis:** the build prices front-to-back and back-to-front on the
-//!   split axis, as the paper does; the bottom-up kernel choice that follows
-//!   ([`crate::kernels::choose_kernels`]) may move them to any axis. Pricing
-//!   all three axes here as well was measured: better with perfect
-//!   information (sibenik −23.5% instead of −21.9%) but worse from a 16×16
-//!   pre-render (sibenik −19.6% instead of −20.1%), so the build keeps to the
-//!   split axis.
+//! - **Kernel axis** ([`KernelAxes`]): by default the build prices
+//!   front-to-back and back-to-front on the split axis, as the paper does;
+//!   the bottom-up kernel choice that follows
+//!   ([`crate::kernels::choose_kernels`]) may move them to any axis. `Any`
+//!   prices them on every axis the node's rays head both ways on, each split
+//!   on its cheapest; `Both` shapes a top each way (per hit exponent) and
+//!   keeps the cheaper for the training rays. srdh-all's mean over the seven
+//!   training sets of the stability study (12×12 to 20×20, `srdh bench …
+//!   --kernel-axes`), `Both` against `Split`: sponza −50.8% → −53.4% (spread
+//!   5.1 → 1.5 points), sibenik −20.3% → −20.7% (spread 6.3 → 3.9),
+//!   crytek_sponza, conference and cornell_box within 0.1 point, bunny and
+//!   armadillo the same trees (their rays head into one octant, where the two
+//!   price alike and one top is shaped). `Any` alone loses cornell_box
+//!   (−18.6% → −17.6%; with 16 look-ahead candidates instead of 8 it finds
+//!   the better tree) and sibenik (−19.9%): a richer model, which the few
+//!   rays of a small pre-render can overfit. `Both` doubles the tops where
+//!   the rays head several ways: the SRDH stage (median of five `srdh bench
+//!   … --passes 0 --no-perfect`, alternating) took 2.02× the SAH build on
+//!   sponza instead of 1.45×, 2.70× on sibenik instead of 1.73×, 1.69× on
+//!   crytek_sponza instead of 1.28×, 1.60× on conference instead of 1.19×.
+//!   So `Split` stays the default and `Both` is there for scenes, such as
+//!   sponza, whose rays part by their heading on an axis other than the
+//!   split's.
 //!
 //! Pricing all `bins − 1` splits × kernels on an axis takes one pass over the
 //! node's rays plus `O(bins)`: each ray's contribution is a step function of
@@ -171,6 +187,8 @@ pub struct SrdhConfig {
     /// one tree top per exponent and keeps the one whose training rays cost
     /// least.
     pub hit_exponents: HitExponents,
+    /// Which axis the build's front-to-back and back-to-front kernels read.
+    pub kernel_axes: KernelAxes,
     /// When a node that fits in a leaf becomes one.
     pub leaf_rule: LeafRule,
     /// Where the greedy choice looks one level further.
@@ -264,6 +282,46 @@ impl std::fmt::Display for HitExponents {
     }
 }
 
+/// Which axis the SRDH build's front-to-back and back-to-front kernels read
+/// while it prices a node (the bottom-up kernel choice that follows may move
+/// them to any axis in every case).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum KernelAxes {
+    /// The split axis, as the paper does.
+    Split,
+    /// Any axis: each candidate split offers them on the axis whose
+    /// direction sign orders the node's rays cheapest (the split's among
+    /// equals). A richer model, which a small ray set can overfit.
+    Any,
+    /// Both: a tree top for each, per hit exponent, and the one whose
+    /// training rays cost least is kept.
+    Both,
+}
+
+impl KernelAxes {
+    /// The axis modes to shape tops for (`true`: any axis), given the kernel
+    /// set and the training rays. Where the set has no direction kernels, or
+    /// every ray heads into one octant (so the sign on every axis is the same
+    /// for all of them), any axis prices exactly as the split axis does, and
+    /// only that top is shaped.
+    fn modes(self, kernels: KernelSet, rays: &[PreparedRay]) -> &'static [bool] {
+        let mut octants = rays
+            .iter()
+            .filter(|r| r.is_traceable())
+            .map(|r| r.negative_bits() & 7);
+        let first = octants.next();
+        let one_octant = octants.all(|o| Some(o) == first);
+        if kernels == KernelSet::Lr || one_octant {
+            return &[false];
+        }
+        match self {
+            KernelAxes::Split => &[false],
+            KernelAxes::Any => &[true],
+            KernelAxes::Both => &[false, true],
+        }
+    }
+}
+
 /// The leaf criterion of the SRDH build.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum LeafRule {
@@ -282,6 +340,7 @@ impl Default for SrdhConfig {
             cost_model: CostModel::Gated,
             sah_weight: 4.0,
             hit_exponents: HitExponents::DEFAULT,
+            kernel_axes: KernelAxes::Split,
             leaf_rule: LeafRule::Sah,
             look_ahead: LookAhead::DEFAULT,
         }
@@ -292,6 +351,8 @@ struct Context<'a> {
     config: &'a SrdhConfig,
     /// This candidate's hit price exponent.
     hit_exponent: f64,
+    /// Whether this candidate's direction-dependent kernels may read any axis.
+    any_axis: bool,
     rays: &'a [PreparedRay],
     hits: &'a AllHits,
     /// The input triangles (their areas order a leaf's triangles the rays do
@@ -337,10 +398,37 @@ pub fn build_srdh(
 pub struct HitPriceChoice {
     /// The exponent of the tree kept.
     pub hit_exponent: f64,
-    /// Box and triangle tests of the training rays on each candidate, in the
-    /// order of [`SrdhConfig::hit_exponents`] (the SRDH paper's `C(root, r)`
-    /// summed, under the build's kernels; unused entries 0).
-    pub training_costs: [f64; HitExponents::MAX],
+    /// Whether the kept tree's front-to-back and back-to-front kernels were
+    /// priced on any axis (see [`KernelAxes`]).
+    pub any_axis: bool,
+    /// Box and triangle tests of the training rays on each candidate (the
+    /// SRDH paper's `C(root, r)` summed, under the build's kernels):
+    /// `training_costs[i]` for the `i`-th of [`SrdhConfig::hit_exponents`],
+    /// with direction kernels on the split axis, then on any axis; `None`
+    /// where no such top was shaped.
+    pub training_costs: [[Option<f64>; 2]; HitExponents::MAX],
+}
+
+impl HitPriceChoice {
+    /// `"any"` when the kept top's direction kernels were priced on any
+    /// axis, else `"split"`.
+    #[must_use]
+    pub fn kernel_axes_name(&self) -> &'static str {
+        if self.any_axis {
+            "any"
+        } else {
+            "split"
+        }
+    }
+
+    /// Whether tops were shaped with direction kernels on any axis as well as
+    /// on the split axis, so the choice was between the two.
+    #[must_use]
+    pub fn chose_between_axes(&self) -> bool {
+        self.training_costs
+            .iter()
+            .any(|[split, any]| split.is_some() && any.is_some())
+    }
 }
 
 /// [`build_srdh`], also saying which hit price it kept.
@@ -399,37 +487,49 @@ pub fn build_srdh_reported(
     let prims = sah::prepare(triangles, &config.sah)?;
     let prepared: Vec<PreparedRay> = rays.par_iter().map(PreparedRay::new).collect();
     let exponents = config.hit_exponents.as_slice();
+    let axis_modes = config.kernel_axes.modes(config.kernels, &prepared);
+    // (hit exponent index, whether direction kernels read any axis), in the
+    // order that breaks ties.
+    let variants: Vec<(usize, bool)> = (0..exponents.len())
+        .flat_map(|e| axis_modes.iter().map(move |&any_axis| (e, any_axis)))
+        .collect();
     // Each top reorders its own copy of the primitives; the last takes the
     // original.
-    let mut copies: Vec<Vec<Prim>> = (1..exponents.len()).map(|_| prims.clone()).collect();
+    let mut copies: Vec<Vec<Prim>> = (1..variants.len()).map(|_| prims.clone()).collect();
     copies.push(prims);
     let tops: Vec<Top> = copies
         .into_par_iter()
-        .zip(exponents)
-        .map(|(prims, &hit_exponent)| build_top(config, hit_exponent, &prepared, hits, triangles, prims))
+        .zip(&variants)
+        .map(|(prims, &(e, any_axis))| {
+            build_top(
+                config,
+                (exponents[e], any_axis),
+                &prepared,
+                hits,
+                triangles,
+                prims,
+            )
+        })
         .collect();
-    let mut training_costs = [0.0; HitExponents::MAX];
-    for (slot, top) in training_costs.iter_mut().zip(&tops) {
-        *slot = top.training_cost;
+    let mut training_costs = [[None; 2]; HitExponents::MAX];
+    for (top, &(e, any_axis)) in tops.iter().zip(&variants) {
+        training_costs[e][usize::from(any_axis)] = Some(top.training_cost);
     }
     // The cheapest, the first of equals; `HitExponents` is never empty.
-    let Some((mut top, hit_exponent)) =
-        tops.into_iter()
-            .zip(exponents.iter().copied())
-            .reduce(|best, next| {
-                if next.0.training_cost < best.0.training_cost {
-                    next
-                } else {
-                    best
-                }
-            })
-    else {
+    let Some((mut top, &(kept, any_axis))) = tops.into_iter().zip(&variants).reduce(|best, next| {
+        if next.0.training_cost < best.0.training_cost {
+            next
+        } else {
+            best
+        }
+    }) else {
         return Err(BuildError::InvalidConfig(
             "no hit exponent to build with".to_string(),
         ));
     };
     let choice = HitPriceChoice {
-        hit_exponent,
+        hit_exponent: exponents[kept],
+        any_axis,
         training_costs,
     };
     let root = top
@@ -470,7 +570,7 @@ struct Shaped {
 
 fn build_top(
     config: &SrdhConfig,
-    hit_exponent: f64,
+    (hit_exponent, any_axis): (f64, bool),
     rays: &[PreparedRay],
     hits: &AllHits,
     triangles: &[Triangle],
@@ -479,6 +579,7 @@ fn build_top(
     let ctx = Context {
         config,
         hit_exponent,
+        any_axis,
         rays,
         hits,
         triangles,
@@ -572,6 +673,8 @@ struct Choice {
     binning: Binning,
     last_left_bin: usize,
     kernel: Kernel,
+    /// The axis whose direction sign the kernel reads.
+    kernel_axis: Axis,
     cost: f64,
 }
 
@@ -711,8 +814,41 @@ fn price_splits(
     let mut right_box: Vec<Aabb> = Vec::new();
     let mut hit_price: Vec<(f64, f64)> = Vec::new();
     let mut prior: Vec<f64> = Vec::new();
-    // [left-first, right-first] × [direction positive, negative] on the axis.
-    let mut steps: [[Steps; 2]; 2] = Default::default();
+    // The octants (direction signs) the node's rays head into, as a bit set.
+    let octants = rays.iter().fold(0u32, |set, &r| {
+        set | 1 << (ctx.rays[r as usize].negative_bits() & 7)
+    });
+    // Per axis, whether some rays head each way on it: where all head one
+    // way, a direction kernel on it orders the node as left- or right-first.
+    let both_ways = [0, 1, 2].map(|axis| {
+        let negative = (0..8)
+            .filter(|o| octants & (1 << o) != 0 && (o >> axis) & 1 != 0)
+            .count();
+        negative > 0 && negative < octants.count_ones() as usize
+    });
+    // Rays are tallied per group of headings: by their sign on the split
+    // axis (groups 0 and 1, positive and negative), or, where direction
+    // kernels may read any axis and the rays head into several octants, by
+    // octant (each group then one octant, `group_octant`).
+    let by_octant = ctx.any_axis && octants.count_ones() > 1;
+    let mut group_octant = [0u32; 8];
+    let groups = if by_octant {
+        let mut n = 0;
+        for o in (0..8).filter(|o| octants & (1 << o) != 0) {
+            group_octant[n] = o;
+            n += 1;
+        }
+        n
+    } else {
+        2
+    };
+    // Where each octant's rays are tallied (only read where `by_octant`).
+    let mut group_of_octant = [0usize; 8];
+    for (g, &o) in group_octant[..groups].iter().enumerate() {
+        group_of_octant[o as usize] = g;
+    }
+    // [left-first, right-first] × group.
+    let mut steps: [[Steps; 8]; 2] = Default::default();
     for binning in binnings.iter().flatten() {
         let row = bins.row(binning);
         // The splits priced, by the last bin of their left side. With a
@@ -757,12 +893,10 @@ fn price_splits(
             right_box[i] = acc.bounds;
         }
         let total = prims.len() as u32;
-        for s in steps.iter_mut().flatten() {
+        for s in steps.iter_mut().flat_map(|kind| &mut kind[..groups]) {
             s.reset(splits);
         }
         let mut any_hit = false;
-        // Rays heading towards +axis and −axis.
-        let mut by_sign = [0usize; 2];
         for &r in rays {
             let ray = &ctx.rays[r as usize];
             let mut hit_bins: Option<(usize, usize)> = None;
@@ -782,10 +916,13 @@ fn price_splits(
                 first_left_hit: hit_bins.map_or(usize::MAX, |(low, _)| position_of(low)),
                 right_hit_end: hit_bins.map_or(0, |(_, high)| position_of(high)),
             };
-            let negative = (ray.negative_bits() >> binning.axis) & 1;
-            by_sign[negative as usize] += 1;
+            let group = if by_octant {
+                group_of_octant[(ray.negative_bits() & 7) as usize]
+            } else {
+                ((ray.negative_bits() >> binning.axis) & 1) as usize
+            };
             let [lf, rf] = &mut steps;
-            let (lf, rf) = (&mut lf[negative as usize], &mut rf[negative as usize]);
+            let (lf, rf) = (&mut lf[group], &mut rf[group]);
             let f = &facts;
             // Left first: the left child is always visited; the right one
             // unless the left held a hit (i >= first_left_hit).
@@ -815,12 +952,10 @@ fn price_splits(
                 splits,
             );
         }
-        for group in &mut steps {
-            for s in group {
-                s.integrate();
-            }
+        for s in steps.iter_mut().flat_map(|kind| &mut kind[..groups]) {
+            s.integrate();
         }
-        let [[lf_pos, lf_neg], [rf_pos, rf_neg]] = &steps;
+        let split_axis = Axis::from_index(binning.axis).unwrap_or(Axis::X);
         // What a ray that hits inside each candidate child pays for it (only
         // read where one does; `powf` was a tenth of the build's time).
         let price = |n: f64| {
@@ -848,42 +983,82 @@ fn price_splits(
                     / parent_area;
             config.sah_weight * sah_cost
         }));
-        let one_heading = by_sign.contains(&0);
         for &kernel in config.kernels.kernels() {
-            // Where every ray heads the same way on the axis, front-to-back
-            // and back-to-front order the node as left- or right-first,
-            // offered before them, does: they price exactly the same and
-            // cannot displace them from a shortlist of one.
-            if keep == 1 && one_heading && matches!(kernel, Kernel::FrontToBack | Kernel::BackToFront) {
+            let direction = matches!(kernel, Kernel::FrontToBack | Kernel::BackToFront);
+            // The axes the kernel is priced on: the split's, first (it wins
+            // ties), and with `by_octant` the others for direction kernels.
+            // Where every ray heads one way on an axis, a direction kernel on
+            // it orders the node as left- or right-first, offered before it,
+            // does: it prices exactly the same and cannot displace them from
+            // a shortlist of one.
+            let mut axes = [split_axis; 3];
+            let mut n_axes = 0;
+            let others = [Axis::X, Axis::Y, Axis::Z]
+                .into_iter()
+                .filter(|&a| a != split_axis);
+            for axis in std::iter::once(split_axis).chain(others) {
+                let wanted = axis == split_axis || (direction && by_octant);
+                let differs = !direction || both_ways[axis.index()] || (keep > 1 && axis == split_axis);
+                if wanted && differs {
+                    axes[n_axes] = axis;
+                    n_axes += 1;
+                }
+            }
+            if n_axes == 0 {
                 continue;
             }
-            // The rays heading in the axis's positive and negative directions.
-            let (pos, neg) = match kernel {
-                Kernel::LeftFirst => (lf_pos, lf_neg),
-                Kernel::RightFirst => (rf_pos, rf_neg),
-                Kernel::FrontToBack => (lf_pos, rf_neg),
-                Kernel::BackToFront => (rf_pos, lf_neg),
-            };
+            // Per axis, the tally each group takes: [left-first, right-first].
+            let picks = axes.map(|axis| {
+                let mut kinds = [0usize; 8];
+                for (g, kind) in kinds[..groups].iter_mut().enumerate() {
+                    let negative = if by_octant {
+                        (group_octant[g] >> axis.index()) & 1 != 0
+                    } else {
+                        g == 1
+                    };
+                    *kind = usize::from(kernel.right_first(negative));
+                }
+                kinds
+            });
             for i in 0..splits {
-                let s = pos.rows[i].plus(neg.rows[i]);
                 let (nl, nr) = (f64::from(left_count[i]), f64::from(total - left_count[i]));
                 if nl == 0.0 || nr == 0.0 {
                     continue;
                 }
-                let rays_cost = match config.cost_model {
-                    CostModel::Gated => {
-                        // The hitting rays are a subset of the crossing ones.
-                        debug_assert!(s.e <= s.b && s.f <= s.d, "split {i}");
-                        let (hl, hr) = hit_price[i];
-                        cb * (s.a + s.c) + cp * (nl * (s.b - s.e) + hl * s.e + nr * (s.d - s.f) + hr * s.f)
+                let rays_cost = |kinds: &[usize; 8]| {
+                    let s = if by_octant {
+                        kinds[..groups]
+                            .iter()
+                            .enumerate()
+                            .fold(Tally::default(), |s, (g, &kind)| s.plus(steps[kind][g].rows[i]))
+                    } else {
+                        steps[kinds[0]][0].rows[i].plus(steps[kinds[1]][1].rows[i])
+                    };
+                    match config.cost_model {
+                        CostModel::Gated => {
+                            // The hitting rays are a subset of the crossing ones.
+                            debug_assert!(s.e <= s.b && s.f <= s.d, "split {i}");
+                            let (hl, hr) = hit_price[i];
+                            cb * (s.a + s.c)
+                                + cp * (nl * (s.b - s.e) + hl * s.e + nr * (s.d - s.f) + hr * s.f)
+                        }
+                        CostModel::Literal => cp * (nl * s.a + nr * s.c),
                     }
-                    CostModel::Literal => cp * (nl * s.a + nr * s.c),
                 };
+                // The kernel on its cheapest axis (the first of equals).
+                let (mut kernel_axis, mut cost) = (axes[0], rays_cost(&picks[0]));
+                for (&axis, kinds) in axes[1..n_axes].iter().zip(&picks[1..]) {
+                    let c = rays_cost(kinds);
+                    if c < cost {
+                        (kernel_axis, cost) = (axis, c);
+                    }
+                }
                 best.offer(Choice {
                     binning: *binning,
                     last_left_bin: cut[i],
                     kernel,
-                    cost: rays_cost + prior[i],
+                    kernel_axis,
+                    cost: cost + prior[i],
                 });
             }
         }
@@ -1083,6 +1258,8 @@ fn build_node(
 struct Split {
     /// Primitives `..mid` go left.
     mid: usize,
+    /// The kernel axis: the split's, or with [`KernelAxes::Any`] the one the
+    /// direction kernel was priced on.
     axis: Axis,
     kernel: Kernel,
 }
@@ -1093,7 +1270,7 @@ impl Choice {
         let b = self.binning;
         Split {
             mid: partition(prims, |p| b.bin(p.centroid()) <= self.last_left_bin),
-            axis: Axis::from_index(b.axis).unwrap_or(Axis::X),
+            axis: self.kernel_axis,
             kernel: self.kernel,
         }
     }
@@ -1194,6 +1371,14 @@ mod tests {
     use crate::kernels::tests::scene;
     use srdh_core::occluded_counted;
 
+    /// [`scene`], its SAH tree and the rays' hits in it.
+    fn traced_scene(seed: u64, n: usize, rays: usize) -> (Vec<Triangle>, Vec<Ray>, Bvh, AllHits) {
+        let (triangles, rays) = scene(seed, n, rays);
+        let sah = crate::sah::build_sah(&triangles, &SahConfig::default()).unwrap();
+        let hits = AllHits::trace(&sah, &rays);
+        (triangles, rays, sah, hits)
+    }
+
     /// Box and triangle tests the traversal makes for `rays`.
     fn traced_cost(bvh: &Bvh, rays: &[Ray]) -> f64 {
         rays.iter()
@@ -1206,9 +1391,7 @@ mod tests {
 
     #[test]
     fn each_top_is_priced_by_what_its_rays_pay_and_the_cheapest_is_kept() {
-        let (triangles, rays) = scene(3, 3000, 700);
-        let sah = crate::sah::build_sah(&triangles, &SahConfig::default()).unwrap();
-        let hits = AllHits::trace(&sah, &rays);
+        let (triangles, rays, _, hits) = traced_scene(3, 3000, 700);
         let build = |exponents: &[f64]| {
             let config = SrdhConfig {
                 hit_exponents: HitExponents::new(exponents).unwrap(),
@@ -1221,15 +1404,22 @@ mod tests {
         // The accounting is exact: a top's training cost is what the rays
         // pay in the finished tree (under the build's kernels).
         for (bvh, choice) in &singles {
-            assert_eq!(choice.training_costs[0], traced_cost(bvh, &rays));
+            assert_eq!(choice.training_costs[0], [Some(traced_cost(bvh, &rays)), None]);
         }
-        let costs: Vec<f64> = singles.iter().map(|(_, c)| c.training_costs[0]).collect();
+        let costs: Vec<f64> = singles
+            .iter()
+            .filter_map(|(_, c)| c.training_costs[0][0])
+            .collect();
         assert!(
             costs.iter().any(|&c| c != costs[0]),
             "the exponents must build different trees for this test to mean anything"
         );
         let (bvh, choice) = build(&exponents);
-        assert_eq!(choice.training_costs[..exponents.len()], costs[..]);
+        let split_costs: Vec<Option<f64>> = choice.training_costs[..exponents.len()]
+            .iter()
+            .map(|c| c[0])
+            .collect();
+        assert_eq!(split_costs, costs.iter().copied().map(Some).collect::<Vec<_>>());
         let best = (0..costs.len()).fold(0, |b, i| if costs[i] < costs[b] { i } else { b });
         assert_eq!(choice.hit_exponent, exponents[best]);
         assert!(
@@ -1237,6 +1427,71 @@ mod tests {
             "the kept tree is that exponent's own"
         );
         assert_eq!(bvh.source_index(), singles[best].0.source_index());
+    }
+
+    #[test]
+    fn both_kernel_axes_keep_the_cheaper_top_and_any_axis_reads_other_axes() {
+        let (triangles, rays, sah, hits) = traced_scene(5, 2000, 600);
+        let build = |kernel_axes: KernelAxes| {
+            let config = SrdhConfig {
+                hit_exponents: HitExponents::new(&[0.9]).unwrap(),
+                kernel_axes,
+                ..SrdhConfig::default()
+            };
+            build_srdh_reported(&triangles, &rays, &hits, &config).unwrap()
+        };
+        let (split, split_choice) = build(KernelAxes::Split);
+        let (any, any_choice) = build(KernelAxes::Any);
+        let (both, both_choice) = build(KernelAxes::Both);
+        let split_cost = traced_cost(&split, &rays);
+        let any_cost = traced_cost(&any, &rays);
+        assert_eq!(split_choice.training_costs[0], [Some(split_cost), None]);
+        assert_eq!(any_choice.training_costs[0], [None, Some(any_cost)]);
+        assert_eq!(both_choice.training_costs[0], [Some(split_cost), Some(any_cost)]);
+        assert!(!split_choice.chose_between_axes() && both_choice.chose_between_axes());
+        assert_ne!(
+            split_cost, any_cost,
+            "the two must differ for this test to mean anything"
+        );
+        let (kept, kept_any) = if any_cost < split_cost {
+            (&any, true)
+        } else {
+            (&split, false)
+        };
+        assert_eq!(both_choice.any_axis, kept_any);
+        assert!(both.nodes() == kept.nodes() && both.source_index() == kept.source_index());
+        for bvh in [&split, &any, &both] {
+            for r in &rays {
+                assert_eq!(
+                    srdh_core::occluded(&bvh.view(), r),
+                    srdh_core::occluded(&sah.view(), r),
+                    "every tree answers alike"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn rays_into_one_octant_shape_one_top_whatever_the_kernel_axes() {
+        let (triangles, mut rays) = scene(6, 800, 300);
+        for r in &mut rays {
+            r.dir = r.dir.map(f32::abs);
+        }
+        let sah = crate::sah::build_sah(&triangles, &SahConfig::default()).unwrap();
+        let hits = AllHits::trace(&sah, &rays);
+        let build = |kernel_axes: KernelAxes| {
+            let config = SrdhConfig {
+                kernel_axes,
+                ..SrdhConfig::default()
+            };
+            build_srdh_reported(&triangles, &rays, &hits, &config).unwrap()
+        };
+        let (split, _) = build(KernelAxes::Split);
+        for axes in [KernelAxes::Any, KernelAxes::Both] {
+            let (bvh, choice) = build(axes);
+            assert!(!choice.any_axis && !choice.chose_between_axes(), "{axes:?}");
+            assert!(bvh.nodes() == split.nodes(), "{axes:?}: the same tree");
+        }
     }
 
     /// Building out the cheapest candidates and keeping the subtree its rays
@@ -1248,9 +1503,7 @@ mod tests {
     fn looking_ahead_never_costs_the_training_rays_more() {
         let mut lowered = 0;
         for seed in 0..12 {
-            let (triangles, rays) = scene(seed, 24 + 4 * seed as usize, 300);
-            let sah = crate::sah::build_sah(&triangles, &SahConfig::default()).unwrap();
-            let hits = AllHits::trace(&sah, &rays);
+            let (triangles, rays, _, hits) = traced_scene(seed, 24 + 4 * seed as usize, 300);
             let cost = |candidates: usize| {
                 let config = SrdhConfig {
                     look_ahead: LookAhead {
@@ -1262,7 +1515,7 @@ mod tests {
                 let (bvh, choice) = build_srdh_reported(&triangles, &rays, &hits, &config).unwrap();
                 let best = choice.training_costs[..2]
                     .iter()
-                    .copied()
+                    .filter_map(|c| c[0])
                     .fold(f64::INFINITY, f64::min);
                 assert_eq!(best, traced_cost(&bvh, &rays), "seed {seed}: the kept top's cost");
                 best
@@ -1285,9 +1538,7 @@ mod tests {
 
     #[test]
     fn look_ahead_settings_out_of_range_are_refused() {
-        let (triangles, rays) = scene(1, 20, 40);
-        let sah = crate::sah::build_sah(&triangles, &SahConfig::default()).unwrap();
-        let hits = AllHits::trace(&sah, &rays);
+        let (triangles, rays, _, hits) = traced_scene(1, 20, 40);
         let refusal = |look_ahead: LookAhead| {
             let config = SrdhConfig {
                 look_ahead,

@@ -86,7 +86,8 @@ pub enum BuildNode {
     Inner {
         /// Union of the children's bounds.
         bounds: Aabb,
-        /// The split axis, stored as the node's kernel axis.
+        /// The node's kernel axis: the split axis, unless the build priced
+        /// a direction kernel on another ([`crate::srdh::KernelAxes`]).
         axis: Axis,
         /// The traversal kernel.
         kernel: Kernel,

@@ -524,6 +524,33 @@ fn every_method_bakes_and_traces_the_brute_force_answers() {
 }
 
 #[test]
+fn both_kernel_axes_bake_the_brute_force_answers_and_say_which_they_kept() {
+    let f = Fixture::new();
+    let scene = f.path("scene.toml");
+    let rays = f.path("eval.rays");
+    ok(args!["rays", scene, "--res", "24", "-o", rays]);
+    let expected = brute_force(&scene, &rays);
+    let blob = f.path("both.srdh");
+    let out = ok(args![
+        "bake",
+        scene,
+        "-o",
+        blob,
+        "--kernel-axes",
+        "both",
+        "--train-res",
+        "8"
+    ]);
+    // The lights sit above the scene, so its shadow rays head several ways:
+    // a top was shaped for each kernel axis mode.
+    assert!(out.contains("kept of 0.9,1 × split,any)"), "{out}");
+    assert!(out.contains("direction kernels on the "), "{out}");
+    let occ = f.path("both.occ");
+    ok(args!["trace", blob, rays, "-o", occ]);
+    assert_eq!(std::fs::read(&occ).unwrap(), expected);
+}
+
+#[test]
 fn rays_are_the_librarys_rays_and_empty_sets_trace() {
     let f = Fixture::new();
     let scene = f.path("scene.toml");

@@ -90,6 +90,10 @@ fn bench_report_has_the_documented_schema() {
             "hit_exponents_kept.{key} is {kept:?}"
         );
     }
+    // With the default kernel axes every build keeps a split-axis top.
+    for key in ["srdh_all", "srdh_perfect"] {
+        assert_eq!(json["kernel_axes_kept"][key], "split", "kernel_axes_kept.{key}");
+    }
     // Every method answered every test ray alike (run_bench checks), and the
     // oracle bounds every kernel assignment of the SAH tree from below.
     let nodes = |name: &str| report.method(name).unwrap().nodes_per_ray;

@@ -8,7 +8,7 @@ use srdh_build::bake::{self, BakeConfig, Method};
 use srdh_build::blob::encode_blob;
 use srdh_build::sah::{build_sah, BuildError, SahConfig, MAX_BINS};
 use srdh_build::scene::{Camera, Light, Scene};
-use srdh_build::srdh::{build_srdh, CostModel, KernelSet, LeafRule, LookAhead, SrdhConfig};
+use srdh_build::srdh::{build_srdh, CostModel, KernelAxes, KernelSet, LeafRule, LookAhead, SrdhConfig};
 use srdh_build::tree::Bvh;
 use srdh_core::{BvhView, Kernel, PreparedRay, Ray, Triangle, MAX_DEPTH, MAX_LEAF_TRIANGLES};
 
@@ -123,7 +123,8 @@ pub mod flags {
 /// flags scale train look n`, then `n % 65` triangles of nine coordinates
 /// (`i8`, or little-endian `i16` with [`flags::WIDE`]), then rays ([`RayCase`])
 /// until the input ends (at most 64). Coordinates are multiplied by the
-/// scale; the first `train % (rays + 1)` rays train the SRDH build. `look`
+/// scale (bits 0–2 of `scale`; bits 3–7 modulo 3 pick the SRDH build's
+/// kernel axes: split, any, both); the first `train % (rays + 1)` rays train the SRDH build. `look`
 /// sets the SRDH build's look-ahead: bits 0–2 its candidates minus one,
 /// bits 3–7 its least share of the rays, in 31ths (its largest node is the
 /// default, 64).
@@ -287,6 +288,8 @@ impl BakeCase {
             },
             sah_weight: pick(&WEIGHTS, self.sah_weight),
             hit_exponents: SrdhConfig::default().hit_exponents,
+            kernel_axes: [KernelAxes::Split, KernelAxes::Any, KernelAxes::Both]
+                [usize::from(self.scale >> 3) % 3],
             look_ahead: LookAhead {
                 candidates: 1 + usize::from(self.look & 0b111),
                 min_ray_share: f64::from(self.look >> 3) / 31.0,

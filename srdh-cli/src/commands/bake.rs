@@ -6,7 +6,7 @@ use srdh_build::atomic::remove_stale_temporaries;
 use srdh_build::bake::{bake_timed, BakeConfig, Method};
 use srdh_build::blob::{check_fits, write_blob};
 use srdh_build::sah::SahConfig;
-use srdh_build::srdh::{CostModel, HitExponents, KernelSet, LeafRule, LookAhead, SrdhConfig};
+use srdh_build::srdh::{CostModel, HitExponents, KernelAxes, KernelSet, LeafRule, LookAhead, SrdhConfig};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -73,6 +73,11 @@ pub struct BuildArgs {
         allow_negative_numbers = true
     )]
     pub hit_exponent: Vec<f64>,
+    /// Which axis the SRDH build's front-to-back and back-to-front kernels
+    /// read while it prices a node (the kernel choice afterwards may move
+    /// them to any axis either way).
+    #[arg(long, value_enum, default_value_t = KernelAxesArg::Split)]
+    pub kernel_axes: KernelAxesArg,
     /// The SRDH build's leaf criterion.
     #[arg(long, value_enum, default_value_t = LeafRuleArg::Sah)]
     pub leaf_rule: LeafRuleArg,
@@ -86,6 +91,18 @@ pub struct BuildArgs {
         value_parser = clap::value_parser!(u32).range(1..=64)
     )]
     pub look_ahead: u32,
+}
+
+/// Which axis the SRDH build's direction kernels read.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum KernelAxesArg {
+    /// The split axis, as the paper does.
+    Split,
+    /// Any axis, per candidate split the cheapest for the node's rays.
+    Any,
+    /// A tree top for each (per hit exponent); the training rays keep the
+    /// cheaper. Twice the tree tops' work where the rays head several ways.
+    Both,
 }
 
 /// The SRDH build's leaf criterion.
@@ -124,6 +141,11 @@ impl BuildArgs {
             kernels,
             sah_weight: self.sah_weight,
             hit_exponents,
+            kernel_axes: match self.kernel_axes {
+                KernelAxesArg::Split => KernelAxes::Split,
+                KernelAxesArg::Any => KernelAxes::Any,
+                KernelAxesArg::Both => KernelAxes::Both,
+            },
             cost_model: match self.cost_model {
                 CostModelArg::Gated => CostModel::Gated,
                 CostModelArg::Literal => CostModel::Literal,
@@ -228,10 +250,18 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             },
             times.final_s
         ));
-        if let Some(exponent) = times.hit_exponent {
+        if let Some(choice) = times.hit_price {
+            let (axes, offered) = if choice.chose_between_axes() {
+                (
+                    format!(", direction kernels on the {} axis", choice.kernel_axes_name()),
+                    " × split,any",
+                )
+            } else {
+                (String::new(), "")
+            };
             stages.push_str(&format!(
-                " (hit exponent {exponent} kept of {})",
-                config.srdh.hit_exponents
+                " (hit exponent {}{axes} kept of {}{offered})",
+                choice.hit_exponent, config.srdh.hit_exponents
             ));
         }
     }

@@ -156,12 +156,15 @@ pub fn print_report(report: &BenchReport, train_res: u32) {
         all / s.sah_s
     );
     let kept = &report.hit_exponents_kept;
+    let axes = &report.kernel_axes_kept;
     println!(
-        "hit exponent kept: srdh-lr {}, srdh-all {}{}",
+        "hit exponent kept: srdh-lr {}, srdh-all {} ({} axis){}",
         kept.srdh_lr,
         kept.srdh_all,
+        axes.srdh_all,
         kept.srdh_perfect
-            .map_or(String::new(), |e| format!(", srdh-perfect {e}"))
+            .zip(axes.srdh_perfect)
+            .map_or(String::new(), |(e, a)| format!(", srdh-perfect {e} ({a} axis)"))
     );
     println!("cost = box tests + triangle tests per ray; \"vs best\" compares with the cheapest fixed-order SAH baseline");
 }
