@@ -103,7 +103,12 @@
 //!   crytek_sponza instead of 1.28×, 1.60× on conference instead of 1.19×.
 //!   So `Split` stays the default and `Both` is there for scenes, such as
 //!   sponza, whose rays part by their heading on an axis other than the
-//!   split's.
+//!   split's. A cheaper middle way was measured and not kept: one top, with
+//!   an off-split-axis direction kernel priced 3% above its cost (evidence
+//!   required before the richer model is used) gave sponza −53.3% and
+//!   sibenik −20.5% over those seven sets, the others as `Split`; but 2%
+//!   loses cornell_box (−18.1%) and 4% sponza (−52.3%, −47.4% at 12×12),
+//!   an optimum too sharp, on these scenes, to trust as a default.
 //!
 //! Pricing all `bins − 1` splits × kernels on an axis takes one pass over the
 //! node's rays plus `O(bins)`: each ray's contribution is a step function of
