@@ -6,7 +6,7 @@ use crate::kernels::{choose_kernels, Costs};
 use crate::raygen::shadow_rays;
 use crate::sah::{build_sah, BuildError};
 use crate::scene::Scene;
-use crate::srdh::{build_srdh_reported, HitPriceChoice, KernelSet, SrdhConfig};
+use crate::srdh::{build_srdh_reported, KernelSet, SrdhConfig, TopChoice};
 use crate::tree::Bvh;
 use srdh_core::Ray;
 use std::time::Instant;
@@ -93,7 +93,7 @@ pub fn srdh_stage(
     rays: &[Ray],
     hits: &AllHits,
     config: &BakeConfig,
-) -> Result<(Bvh, HitPriceChoice), BuildError> {
+) -> Result<(Bvh, TopChoice), BuildError> {
     let srdh = SrdhConfig {
         kernels: config.kernels,
         ..config.srdh
@@ -127,8 +127,9 @@ pub struct BakeTimes {
     pub final_s: f64,
     /// Training rays made.
     pub train_rays: usize,
-    /// The hit price (and kernel axes) the SRDH build kept (`srdh` only).
-    pub hit_price: Option<HitPriceChoice>,
+    /// Which tree top the SRDH build kept: its hit price and kernel axes
+    /// (`srdh` only).
+    pub top_kept: Option<TopChoice>,
 }
 
 /// Bake `scene` with `config`: the SAH tree, and for the ray-driven methods
@@ -165,7 +166,7 @@ pub fn bake_timed(scene: &Scene, config: &BakeConfig) -> Result<(Bvh, BakeTimes)
         _ => {
             drop(sah);
             let (bvh, choice) = srdh_stage(scene, &rays, &hits, config)?;
-            times.hit_price = Some(choice);
+            times.top_kept = Some(choice);
             bvh
         }
     };

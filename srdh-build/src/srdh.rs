@@ -398,9 +398,9 @@ pub fn build_srdh(
     build_srdh_reported(triangles, rays, hits, config).map(|(bvh, _)| bvh)
 }
 
-/// Which of the hit prices an SRDH build kept, and why.
+/// Which tree top an SRDH build kept (its hit price and kernel axes), and why.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct HitPriceChoice {
+pub struct TopChoice {
     /// The exponent of the tree kept.
     pub hit_exponent: f64,
     /// Whether the kept tree's front-to-back and back-to-front kernels were
@@ -414,7 +414,7 @@ pub struct HitPriceChoice {
     pub training_costs: [[Option<f64>; 2]; HitExponents::MAX],
 }
 
-impl HitPriceChoice {
+impl TopChoice {
     /// `"any"` when the kept top's direction kernels were priced on any
     /// axis, else `"split"`.
     #[must_use]
@@ -454,7 +454,7 @@ pub fn build_srdh_reported(
     rays: &[Ray],
     hits: &AllHits,
     config: &SrdhConfig,
-) -> Result<(Bvh, HitPriceChoice), BuildError> {
+) -> Result<(Bvh, TopChoice), BuildError> {
     if hits.ray_count() != rays.len() {
         return Err(BuildError::InvalidConfig(format!(
             "the all-hits record has {} rays, the ray set {}",
@@ -532,7 +532,7 @@ pub fn build_srdh_reported(
             "no hit exponent to build with".to_string(),
         ));
     };
-    let choice = HitPriceChoice {
+    let choice = TopChoice {
         hit_exponent: exponents[kept],
         any_axis,
         training_costs,
@@ -1405,7 +1405,7 @@ mod tests {
             build_srdh_reported(&triangles, &rays, &hits, &config).unwrap()
         };
         let exponents = [0.5, 0.9, 1.0];
-        let singles: Vec<(Bvh, HitPriceChoice)> = exponents.iter().map(|&e| build(&[e])).collect();
+        let singles: Vec<(Bvh, TopChoice)> = exponents.iter().map(|&e| build(&[e])).collect();
         // The accounting is exact: a top's training cost is what the rays
         // pay in the finished tree (under the build's kernels).
         for (bvh, choice) in &singles {

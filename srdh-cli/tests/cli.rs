@@ -543,8 +543,11 @@ fn both_kernel_axes_bake_the_brute_force_answers_and_say_which_they_kept() {
     ]);
     // The lights sit above the scene, so its shadow rays head several ways:
     // a top was shaped for each kernel axis mode.
-    assert!(out.contains("kept of 0.9,1 × split,any)"), "{out}");
-    assert!(out.contains("direction kernels on the "), "{out}");
+    assert!(out.contains(", kept of 0.9,1 × split,any)"), "{out}");
+    assert!(
+        out.contains("(hit exponent ") && out.contains(", direction kernels on "),
+        "{out}"
+    );
     let occ = f.path("both.occ");
     ok(args!["trace", blob, rays, "-o", occ]);
     assert_eq!(std::fs::read(&occ).unwrap(), expected);

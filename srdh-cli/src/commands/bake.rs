@@ -250,14 +250,18 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             },
             times.final_s
         ));
-        if let Some(choice) = times.hit_price {
-            let (axes, offered) = if choice.chose_between_axes() {
-                (
-                    format!(", direction kernels on the {} axis", choice.kernel_axes_name()),
-                    " × split,any",
-                )
+        if let Some(choice) = times.top_kept {
+            let axes = if choice.any_axis {
+                ", direction kernels on any axis,"
+            } else if choice.chose_between_axes() {
+                ", direction kernels on the split axis,"
             } else {
-                (String::new(), "")
+                ""
+            };
+            let offered = if choice.chose_between_axes() {
+                " × split,any"
+            } else {
+                ""
             };
             stages.push_str(&format!(
                 " (hit exponent {}{axes} kept of {}{offered})",
