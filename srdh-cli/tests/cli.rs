@@ -313,6 +313,10 @@ fn bad_options_and_outputs_are_one_line_errors() {
         &["--method", "'fastest'", "sah, ordered, srdh"],
     );
     fails(
+        args!["bake", scene, "-o", x, "--kernel-axes", "sideways"],
+        &["--kernel-axes", "'sideways'", "split, any, both"],
+    );
+    fails(
         args!["bake", scene, "-o", x, "--bins", "1"],
         &["bins is 1", "2 to 256"],
     );
