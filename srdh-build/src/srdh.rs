@@ -109,6 +109,32 @@
 //!   sibenik −20.5% over those seven sets, the others as `Split`; but 2%
 //!   loses cornell_box (−18.1%) and 4% sponza (−52.3%, −47.4% at 12×12),
 //!   an optimum too sharp, on these scenes, to trust as a default.
+//! - **Looking deeper at the top** ([`SrdhConfig::two_level_levels`], an
+//!   option, off by default): the one-level estimate prices a child by its
+//!   triangle count, which at the top of the tree, where a child holds a
+//!   large part of the scene, says little about what its rays will pay. On
+//!   conference the build from 16×16 rays misses a tree that costs those
+//!   very rays 24.20 tests each against its own 25.86 (the tree another
+//!   training set led to, traced with `srdh trace` on `srdh rays … --res
+//!   16`): the split that leads there ranks third or fourth by the estimate.
+//!   Priced again with each child at its own best split, the eight cheapest
+//!   candidates at the first three levels (`srdh bench … --two-level-estimate
+//!   3`, 16×16): conference −19.9% → −29.6% (past perfect information's
+//!   −21.0%), crytek_sponza −58.1% → −59.0%, sibenik −20.9% → −21.4%, bunny
+//!   −5.7% → −6.0%, sponza −50.3% → −50.0%, armadillo −6.6% → −4.4%,
+//!   cornell_box the same. Over the seven training sets of the stability
+//!   study: conference −20.3% → −26.8%, sponza −50.8% → −51.7%, bunny −6.1%
+//!   → −6.7%, crytek_sponza −55.8% → −56.4% (spread 5.7 → 10.8 points),
+//!   sibenik −20.3% → −19.7%, armadillo −4.4% → −3.6%, cornell_box the same
+//!   (two levels: conference −27.0%, crytek_sponza −54.6%, armadillo −3.3%).
+//!   Four candidates miss conference's split and cornell_box's better tree.
+//!   It costs sixteen child pricings per node so treated: the SRDH stage at
+//!   three levels took 1.85× the SAH build instead of 1.18× on conference,
+//!   3.13× instead of 1.94× on sibenik, 2.37× instead of 1.33× on
+//!   crytek_sponza, 2.56× instead of 1.46× on sponza, 3.10× instead of
+//!   2.02× on bunny, 2.56× instead of 1.27× on armadillo (median of three
+//!   alternating `srdh bench … --passes 0 --no-perfect` runs), which is why
+//!   it is not the default.
 //!
 //! Pricing all `bins − 1` splits × kernels on an axis takes one pass over the
 //! node's rays plus `O(bins)`: each ray's contribution is a step function of
@@ -198,7 +224,17 @@ pub struct SrdhConfig {
     pub leaf_rule: LeafRule,
     /// Where the greedy choice looks one level further.
     pub look_ahead: LookAhead,
+    /// At the nodes of the first this many levels (the root is level 1),
+    /// the [`TWO_LEVEL_CANDIDATES`] cheapest splits by the one-level estimate
+    /// are priced again with each child at its own best split's price, and
+    /// the cheapest by that kept; 0 leaves the one-level estimate everywhere.
+    pub two_level_levels: usize,
 }
+
+/// Candidates [`SrdhConfig::two_level_levels`] prices again: on conference
+/// the split that wins ranks third or fourth by the one-level estimate, and
+/// four candidates miss it and cornell_box's better tree.
+pub const TWO_LEVEL_CANDIDATES: usize = 8;
 
 /// Where and how far the SRDH build looks past the one-level estimate: at
 /// the topmost nodes of at most `max_triangles` triangles that at least a
@@ -348,6 +384,7 @@ impl Default for SrdhConfig {
             kernel_axes: KernelAxes::Split,
             leaf_rule: LeafRule::Sah,
             look_ahead: LookAhead::DEFAULT,
+            two_level_levels: 0,
         }
     }
 }
@@ -1207,6 +1244,11 @@ fn build_node(
     }
     // The same depth guarantee as the SAH build: with no slack left, halve.
     let balanced = levels_needed(n, config.max_leaf_size) >= config.max_depth - level;
+    if !balanced && !fits && level <= ctx.config.two_level_levels {
+        if let Some(chosen) = two_level_choice(ctx, prims, start, &rays, (&bounds, &centroids)) {
+            return split(ctx, prims, (start, bounds), level, &rays, chosen, look_ahead);
+        }
+    }
     let looks_here = look_ahead && ctx.config.look_ahead.applies(n, rays.len(), ctx.rays.len());
     let candidates = if balanced {
         Vec::new()
@@ -1256,6 +1298,69 @@ fn build_node(
         }
     };
     split(ctx, prims, (start, bounds), level, &rays, chosen, look_ahead)
+}
+
+/// Of the node's [`TWO_LEVEL_CANDIDATES`] cheapest splits by the one-level
+/// estimate, the one that is cheapest when each child is priced at its own
+/// best split (its box tests for the visiting rays, plus that split's
+/// price), with `prims` partitioned by it; `None` when there are fewer than
+/// two to choose from. The one-level estimate prices a child by its triangle
+/// count; at the top of the tree, where a child is large and its own split
+/// decides what the rays pay, that misjudges (see [`SrdhConfig::two_level_levels`]).
+fn two_level_choice(
+    ctx: &Context<'_>,
+    prims: &mut [Prim],
+    start: u32,
+    rays: &[u32],
+    bounds: (&Aabb, &Aabb),
+) -> Option<Split> {
+    let candidates = price_splits(ctx, prims, start as usize, rays, bounds, TWO_LEVEL_CANDIDATES);
+    if candidates.len() < 2 {
+        return None;
+    }
+    let cb = f64::from(ctx.config.sah.traversal_cost);
+    let cp = f64::from(ctx.config.sah.triangle_cost);
+    let (s, n) = (start as usize, prims.len());
+    let mut best: Option<(f64, &Choice)> = None;
+    for candidate in &candidates {
+        let mut scratch = prims.to_vec();
+        let Split { mid, axis, kernel } = candidate.apply(&mut scratch);
+        // The children's pricing reads the triangles' positions.
+        ctx.record_positions(&scratch, start);
+        let (left, right) = scratch.split_at_mut(mid);
+        let (left_bounds, right_bounds) = (bounds_of(left), bounds_of(right));
+        let (child_rays, box_tests) = route_rays(
+            ctx,
+            rays,
+            [s..s + mid, s + mid..s + n],
+            [&left_bounds.0, &right_bounds.0],
+            axis,
+            kernel,
+        );
+        let mut cost = cb * (box_tests[0] + box_tests[1]) as f64;
+        for ((child, child_start), (child_bounds, rays)) in [(left, s), (right, s + mid)]
+            .into_iter()
+            .zip([left_bounds, right_bounds].iter().zip(&child_rays))
+        {
+            // A child that cannot be binned is priced as the one-level
+            // estimate would: every ray crossing it tests all its triangles.
+            cost += price_splits(
+                ctx,
+                child,
+                child_start,
+                rays,
+                (&child_bounds.0, &child_bounds.1),
+                1,
+            )
+            .first()
+            .map_or(cp * child.len() as f64 * rays.len() as f64, |c| c.cost);
+        }
+        if best.is_none_or(|(c, _)| cost < c) {
+            best = Some((cost, candidate));
+        }
+    }
+    // `split` records the kept order's positions.
+    best.map(|(_, choice)| choice.apply(prims))
 }
 
 /// A partition of a node's primitives and the kernel that orders it.
@@ -1473,6 +1578,39 @@ mod tests {
                     "every tree answers alike"
                 );
             }
+        }
+    }
+
+    #[test]
+    fn the_two_level_estimate_keeps_the_accounting_exact_and_changes_the_top() {
+        let (triangles, rays, sah, hits) = traced_scene(8, 3000, 600);
+        let build = |two_level_levels: usize| {
+            let config = SrdhConfig {
+                two_level_levels,
+                ..SrdhConfig::default()
+            };
+            build_srdh_reported(&triangles, &rays, &hits, &config).unwrap()
+        };
+        let (one, _) = build(0);
+        let (two, choice) = build(3);
+        let kept = choice.training_costs[..2]
+            .iter()
+            .filter_map(|c| c[0])
+            .fold(f64::INFINITY, f64::min);
+        assert_eq!(
+            kept,
+            traced_cost(&two, &rays),
+            "the kept top's cost is what its rays pay"
+        );
+        assert!(
+            one.nodes() != two.nodes(),
+            "the two-level estimate must choose differently here"
+        );
+        for r in &rays {
+            assert_eq!(
+                srdh_core::occluded(&two.view(), r),
+                srdh_core::occluded(&sah.view(), r)
+            );
         }
     }
 

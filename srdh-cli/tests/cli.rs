@@ -317,6 +317,10 @@ fn bad_options_and_outputs_are_one_line_errors() {
         &["--kernel-axes", "'sideways'", "split, any, both"],
     );
     fails(
+        args!["bake", scene, "-o", x, "--two-level-estimate", "65"],
+        &["--two-level-estimate", "'65'", "0..=64"],
+    );
+    fails(
         args!["bake", scene, "-o", x, "--bins", "1"],
         &["bins is 1", "2 to 256"],
     );

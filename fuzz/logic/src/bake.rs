@@ -123,11 +123,11 @@ pub mod flags {
 /// flags scale train look n`, then `n % 65` triangles of nine coordinates
 /// (`i8`, or little-endian `i16` with [`flags::WIDE`]), then rays ([`RayCase`])
 /// until the input ends (at most 64). Coordinates are multiplied by the
-/// scale (bits 0–2 of `scale`; bits 3–7, modulo 3, pick the SRDH build's
-/// kernel axes: split, any, both); the first `train % (rays + 1)` rays
-/// train the SRDH build. `look` sets the SRDH build's look-ahead: bits 0–2
-/// its candidates minus one, bits 3–7 its least share of the rays, in 31ths
-/// (its largest node is the default, 64).
+/// scale (bits 0–2 of `scale`; bits 3–4, modulo 3, pick the SRDH build's
+/// kernel axes: split, any, both; bits 5–6 its two-level estimate's levels);
+/// the first `train % (rays + 1)` rays train the SRDH build. `look` sets the
+/// SRDH build's look-ahead: bits 0–2 its candidates minus one, bits 3–7 its
+/// least share of the rays, in 31ths (its largest node is the default, 64).
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct BakeCase {
     pub bins: u8,
@@ -289,7 +289,8 @@ impl BakeCase {
             sah_weight: pick(&WEIGHTS, self.sah_weight),
             hit_exponents: SrdhConfig::default().hit_exponents,
             kernel_axes: [KernelAxes::Split, KernelAxes::Any, KernelAxes::Both]
-                [usize::from(self.scale >> 3) % 3],
+                [usize::from(self.scale >> 3 & 0b11) % 3],
+            two_level_levels: usize::from(self.scale >> 5 & 0b11),
             look_ahead: LookAhead {
                 candidates: 1 + usize::from(self.look & 0b111),
                 min_ray_share: f64::from(self.look >> 3) / 31.0,

@@ -91,6 +91,16 @@ pub struct BuildArgs {
         value_parser = clap::value_parser!(u32).range(1..=64)
     )]
     pub look_ahead: u32,
+    /// At the SRDH build's nodes of the first LEVELS levels, price the eight
+    /// cheapest candidate splits again with each child at its own best
+    /// split's price, and keep the cheapest (0: off; a slower bake).
+    #[arg(
+        long,
+        value_name = "LEVELS",
+        default_value_t = 0,
+        value_parser = clap::value_parser!(u32).range(0..=64)
+    )]
+    pub two_level_estimate: u32,
 }
 
 /// Which axis the SRDH build's direction kernels read.
@@ -158,6 +168,7 @@ impl BuildArgs {
                 candidates: self.look_ahead as usize,
                 ..LookAhead::DEFAULT
             },
+            two_level_levels: self.two_level_estimate as usize,
         })
     }
 }
