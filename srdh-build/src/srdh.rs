@@ -119,8 +119,8 @@
 //!   16`): the split that leads there ranks third or fourth by the estimate.
 //!   Priced again with each child at its own best split, the eight cheapest
 //!   candidates at the first three levels (`srdh bench … --two-level-estimate
-//!   3`, 16×16): conference −19.9% → −29.6% (past perfect information's
-//!   −21.0%), crytek_sponza −58.1% → −59.0%, sibenik −20.9% → −21.4%, bunny
+//!   3`, 16×16): conference −19.9% → −29.6% (the default's perfect
+//!   information: −21.0%; the option's: −30.1%), crytek_sponza −58.1% → −59.0%, sibenik −20.9% → −21.4%, bunny
 //!   −5.7% → −6.0%, sponza −50.3% → −50.0%, armadillo −6.6% → −4.4%,
 //!   cornell_box the same. Over the seven training sets of the stability
 //!   study: conference −20.3% → −26.8%, sponza −50.8% → −51.7%, bunny −6.1%
