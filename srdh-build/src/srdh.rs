@@ -346,12 +346,7 @@ impl KernelAxes {
     /// for all of them), any axis prices exactly as the split axis does, and
     /// only that top is shaped.
     fn modes(self, kernels: KernelSet, rays: &[PreparedRay]) -> &'static [bool] {
-        let mut octants = rays
-            .iter()
-            .filter(|r| r.is_traceable())
-            .map(|r| r.negative_bits() & 7);
-        let first = octants.next();
-        let one_octant = octants.all(|o| Some(o) == first);
+        let one_octant = octant_set(rays.iter().filter(|r| r.is_traceable())).count_ones() <= 1;
         if kernels == KernelSet::Lr || one_octant {
             return &[false];
         }
@@ -361,6 +356,13 @@ impl KernelAxes {
             KernelAxes::Both => &[false, true],
         }
     }
+}
+
+/// The octants (direction signs, [`PreparedRay::negative_bits`]) `rays` head
+/// into, as a set of bits `1 << octant`.
+fn octant_set<'r>(rays: impl IntoIterator<Item = &'r PreparedRay>) -> u32 {
+    rays.into_iter()
+        .fold(0, |set, ray| set | 1 << (ray.negative_bits() & 7))
 }
 
 /// The leaf criterion of the SRDH build.
@@ -856,10 +858,7 @@ fn price_splits(
     let mut right_box: Vec<Aabb> = Vec::new();
     let mut hit_price: Vec<(f64, f64)> = Vec::new();
     let mut prior: Vec<f64> = Vec::new();
-    // The octants (direction signs) the node's rays head into, as a bit set.
-    let octants = rays.iter().fold(0u32, |set, &r| {
-        set | 1 << (ctx.rays[r as usize].negative_bits() & 7)
-    });
+    let octants = octant_set(rays.iter().map(|&r| &ctx.rays[r as usize]));
     // Per axis, whether some rays head each way on it: where all head one
     // way, a direction kernel on it orders the node as left- or right-first.
     let both_ways = [0, 1, 2].map(|axis| {
@@ -1540,7 +1539,7 @@ mod tests {
     }
 
     #[test]
-    fn both_kernel_axes_keep_the_cheaper_top_and_any_axis_reads_other_axes() {
+    fn both_kernel_axes_keep_the_cheaper_of_two_tops_that_differ() {
         let (triangles, rays, sah, hits) = traced_scene(5, 2000, 600);
         let build = |kernel_axes: KernelAxes| {
             let config = SrdhConfig {
