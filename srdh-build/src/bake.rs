@@ -114,7 +114,7 @@ pub fn srdh_stage(
 
 /// Wall-clock seconds of each stage of a bake; zero for stages the method
 /// skips.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct BakeTimes {
     /// Stage 1, the SAH build.
     pub sah_s: f64,

@@ -96,6 +96,19 @@ pub struct KeptKernelAxes {
     pub srdh_perfect: Option<&'static str>,
 }
 
+/// The estimate each SRDH build's kept top chose its first levels by:
+/// `"one-level"` or `"two-level"` (see
+/// [`crate::srdh::SrdhConfig::two_level_levels`]).
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct KeptEstimates {
+    /// `srdh-lr`.
+    pub srdh_lr: &'static str,
+    /// `srdh-all`.
+    pub srdh_all: &'static str,
+    /// `srdh-perfect`, when it was built.
+    pub srdh_perfect: Option<&'static str>,
+}
+
 /// One method's results on the test rays.
 #[derive(Clone, Debug, Serialize)]
 pub struct MethodResult {
@@ -140,6 +153,9 @@ pub struct BenchReport {
     pub hit_exponents_kept: KeptHitExponents,
     /// The kernel axes each SRDH build with direction kernels kept.
     pub kernel_axes_kept: KeptKernelAxes,
+    /// The estimate each SRDH build's kept top was shaped by; `None` where
+    /// only one-level tops were shaped (`two_level_levels` 0).
+    pub estimates_kept: Option<KeptEstimates>,
 }
 
 impl BenchReport {
@@ -297,12 +313,14 @@ pub fn run_bench(
     });
     let mut kept = KeptHitExponents::default();
     let mut kept_axes = KeptKernelAxes::default();
+    let mut kept_estimates = KeptEstimates::default();
     let srdh = |rays: &[Ray], hits: &AllHits, set: KernelSet| srdh_stage(scene, rays, hits, &bake(set));
     progress.stage("SRDH build (lr kernels)");
     let (lr, srdh_lr_s) = timed(|| srdh(&train, &hits, KernelSet::Lr));
     stages.srdh_lr_s = srdh_lr_s;
     let (lr, choice) = lr?;
-    kept.srdh_lr = choice.hit_exponent;
+    kept.srdh_lr = choice.kept.hit_exponent;
+    kept_estimates.srdh_lr = choice.estimate_name();
     candidates.push(Candidate {
         name: "srdh-lr",
         bvh: lr,
@@ -312,8 +330,9 @@ pub fn run_bench(
     let (all, srdh_all_s) = timed(|| srdh(&train, &hits, KernelSet::All));
     stages.srdh_all_s = srdh_all_s;
     let (all, choice) = all?;
-    kept.srdh_all = choice.hit_exponent;
+    kept.srdh_all = choice.kept.hit_exponent;
     kept_axes.srdh_all = choice.kernel_axes_name();
+    kept_estimates.srdh_all = choice.estimate_name();
     candidates.push(Candidate {
         name: "srdh-all",
         bvh: all,
@@ -326,8 +345,9 @@ pub fn run_bench(
             srdh(&test_rays, &test_hits, KernelSet::All)
         });
         let (perfect, choice) = perfect?;
-        kept.srdh_perfect = Some(choice.hit_exponent);
+        kept.srdh_perfect = Some(choice.kept.hit_exponent);
         kept_axes.srdh_perfect = Some(choice.kernel_axes_name());
+        kept_estimates.srdh_perfect = Some(choice.estimate_name());
         candidates.push(Candidate {
             name: "srdh-perfect",
             bvh: perfect,
@@ -386,6 +406,7 @@ pub fn run_bench(
         stages,
         hit_exponents_kept: kept,
         kernel_axes_kept: kept_axes,
+        estimates_kept: (config.srdh.two_level_levels > 0).then_some(kept_estimates),
     })
 }
 

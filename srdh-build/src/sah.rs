@@ -4,6 +4,7 @@
 
 use crate::tree::{Aabb, BuildNode, Bvh};
 use glam::Vec3A;
+use std::ops::RangeInclusive;
 use rayon::prelude::*;
 use srdh_core::{Axis, Kernel, TreeError, Triangle, MAX_DEPTH, MAX_LEAF_TRIANGLES, MAX_TRIANGLES};
 
@@ -295,6 +296,116 @@ impl Bins {
     }
 }
 
+/// Counts and bounds per pair of bins on two axes, for each of the three
+/// pairs of axes (an axis that cannot be binned counts as one bin). From them
+/// come the node's own [`Bins`] rows and, for any split on the node's grid,
+/// each child's rows on that grid, with no pass over the child's triangles:
+/// a child's bin on axis `b` is the sum of the cells of its side's bins on
+/// the split axis. Three cell updates per triangle, as [`Bins`] makes.
+pub(crate) struct PairBins {
+    /// `[pair][bin on its first axis][bin on its second]`, pairs (x, y),
+    /// (x, z), (y, z).
+    cells: Vec<Bin>,
+    stride: usize,
+    binnings: [Option<Binning>; 3],
+}
+
+const AXIS_PAIRS: [(usize, usize); 3] = [(0, 1), (0, 2), (1, 2)];
+
+impl PairBins {
+    fn empty(binnings: &[Option<Binning>; 3]) -> PairBins {
+        let stride = binnings.iter().flatten().map(|b| b.bins).max().unwrap_or(1);
+        PairBins {
+            cells: vec![EMPTY_BIN; 3 * stride * stride],
+            stride,
+            binnings: *binnings,
+        }
+    }
+
+    /// Bin `prims` (in parallel when there are many).
+    pub(crate) fn of(prims: &[Prim], binnings: &[Option<Binning>; 3]) -> PairBins {
+        if prims.len() > PARALLEL_THRESHOLD {
+            prims
+                .par_chunks(PARALLEL_THRESHOLD / 4)
+                .fold(
+                    || PairBins::empty(binnings),
+                    |mut bins, chunk| {
+                        bins.add(chunk);
+                        bins
+                    },
+                )
+                .reduce(|| PairBins::empty(binnings), PairBins::merge)
+        } else {
+            let mut bins = PairBins::empty(binnings);
+            bins.add(prims);
+            bins
+        }
+    }
+
+    fn bin_on(&self, axis: usize, centroid: Vec3A) -> usize {
+        self.binnings[axis].map_or(0, |b| b.bin(centroid))
+    }
+
+    fn add(&mut self, prims: &[Prim]) {
+        let square = self.stride * self.stride;
+        for p in prims {
+            let c = p.centroid();
+            let bins = [0, 1, 2].map(|axis| self.bin_on(axis, c));
+            for (pair, &(a, b)) in AXIS_PAIRS.iter().enumerate() {
+                let cell = &mut self.cells[pair * square + bins[a] * self.stride + bins[b]];
+                cell.bounds = cell.bounds.union(p.bounds);
+                cell.count += 1;
+            }
+        }
+    }
+
+    fn merge(mut self, other: PairBins) -> PairBins {
+        for (a, b) in self.cells.iter_mut().zip(&other.cells) {
+            a.bounds = a.bounds.union(b.bounds);
+            a.count += b.count;
+        }
+        self
+    }
+
+    /// The bins on `binning`'s axis of the triangles whose bin on axis
+    /// `side.0` lies in `side.1` (all of the node's, with `None`): exactly
+    /// what [`Bins::of`] would give over those triangles on this grid.
+    pub(crate) fn row(&self, binning: &Binning, side: Option<(usize, RangeInclusive<usize>)>) -> Vec<Bin> {
+        let axis = binning.axis;
+        let mut row = vec![EMPTY_BIN; binning.bins];
+        // The pair with the constraining axis, or any pair with this one.
+        let other = match &side {
+            Some((a, _)) if *a != axis => *a,
+            _ => (axis + 1) % 3,
+        };
+        let (pair, axis_first) = match AXIS_PAIRS.iter().position(|&p| p == (axis, other)) {
+            Some(pair) => (pair, true),
+            None => (AXIS_PAIRS.iter().position(|&p| p == (other, axis)).unwrap_or(0), false),
+        };
+        let square = self.stride * self.stride;
+        let other_bins = self.binnings[other].map_or(1, |b| b.bins);
+        for (i, bin) in row.iter_mut().enumerate() {
+            if let Some((a, range)) = &side {
+                if *a == axis && !range.contains(&i) {
+                    continue;
+                }
+            }
+            for j in 0..other_bins {
+                if let Some((a, range)) = &side {
+                    if *a == other && !range.contains(&j) {
+                        continue;
+                    }
+                }
+                let (first, second) = if axis_first { (i, j) } else { (j, i) };
+                let cell = &self.cells[pair * square + first * self.stride + second];
+                bin.bounds = bin.bounds.union(cell.bounds);
+                bin.count += cell.count;
+            }
+        }
+        row
+    }
+}
+
 /// The best binned split: the primitives in bins `..=last_left_bin` go left.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Split {
@@ -458,6 +569,54 @@ mod tests {
                 Triangle::new([x, y, z], [x + 1.0, y, z], [x, y + 1.0, z + 0.5])
             })
             .collect()
+    }
+
+    /// A child's rows from the node's pair bins are exactly what binning the
+    /// child's own triangles on the node's grid gives, on every axis and at
+    /// every split; also where an axis cannot be binned (a flat scene) and
+    /// where the binning runs in parallel.
+    #[test]
+    fn pair_bins_give_each_child_the_bins_of_its_own_triangles() {
+        let (soup, _) = crate::kernels::tests::scene(4, 20_000, 0);
+        let flat: Vec<Triangle> = soup[..500]
+            .iter()
+            .map(|t| Triangle {
+                v: t.v.map(|[x, y, _]| [x, y, 1.0]),
+            })
+            .collect();
+        for (triangles, bins) in [(&soup, 32), (&flat, 7)] {
+            let prims = prepare(triangles, &SahConfig::default()).unwrap();
+            let (_, centroids) = bounds_of(&prims);
+            let binnings = [0, 1, 2].map(|axis| Binning::new(&centroids, axis, bins));
+            let pairs = PairBins::of(&prims, &binnings);
+            let whole = Bins::of(&prims, &binnings);
+            let same = |a: &[Bin], b: &[Bin]| {
+                a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.count == y.count && x.bounds == y.bounds)
+            };
+            for split in binnings.iter().flatten() {
+                assert!(same(&pairs.row(split, None), whole.row(split)));
+                for last_left in 0..split.bins - 1 {
+                    for side in [0..=last_left, last_left + 1..=split.bins - 1] {
+                        let child: Vec<Prim> = prims
+                            .iter()
+                            .filter(|p| side.contains(&split.bin(p.centroid())))
+                            .copied()
+                            .collect();
+                        let own = Bins::of(&child, &binnings);
+                        for binning in binnings.iter().flatten() {
+                            let derived = pairs.row(binning, Some((split.axis, side.clone())));
+                            assert!(
+                                same(&derived, own.row(binning)),
+                                "{bins} bins, split on {} after bin {last_left}, row {}",
+                                split.axis,
+                                binning.axis
+                            );
+                        }
+                    }
+                }
+            }
+            assert_eq!(binnings.iter().flatten().count(), if bins == 7 { 2 } else { 3 });
+        }
     }
 
     #[test]

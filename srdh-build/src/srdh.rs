@@ -142,13 +142,14 @@
 
 use crate::allhits::AllHits;
 use crate::sah::{
-    self, bounds_of, levels_needed, median_split, partition, Binning, Bins, BuildError, Prim, SahConfig,
+    self, bounds_of, levels_needed, median_split, partition, Bin, Binning, Bins, PairBins, BuildError, Prim, SahConfig,
     PARALLEL_THRESHOLD,
 };
 use crate::tree::{doubled_area, leaf_order, Aabb, BuildNode, Bvh};
 use rayon::prelude::*;
 use srdh_core::{Axis, Kernel, PreparedRay, Ray, Triangle};
-use std::ops::Range;
+use glam::Vec3A;
+use std::ops::RangeInclusive;
 use std::sync::atomic::{AtomicU32, Ordering};
 
 /// The kernels a build may choose from.
@@ -224,10 +225,12 @@ pub struct SrdhConfig {
     pub leaf_rule: LeafRule,
     /// Where the greedy choice looks one level further.
     pub look_ahead: LookAhead,
-    /// At the nodes of the first this many levels (the root is level 1),
-    /// the [`TWO_LEVEL_CANDIDATES`] cheapest splits by the one-level estimate
-    /// are priced again with each child at its own best split's price, and
-    /// the cheapest by that kept; 0 leaves the one-level estimate everywhere.
+    /// Where a second set of tops is shaped by the two-level estimate: at the
+    /// nodes of the first this many levels (the root is level 1), the
+    /// [`TWO_LEVEL_CANDIDATES`] cheapest splits by the one-level estimate are
+    /// priced again with each child at its own best split's price, and the
+    /// cheapest by that kept. Each top is then shaped both ways and the one
+    /// whose training rays cost least kept; 0 shapes only the one-level tops.
     pub two_level_levels: usize,
 }
 
@@ -397,6 +400,9 @@ struct Context<'a> {
     hit_exponent: f64,
     /// Whether this candidate's direction-dependent kernels may read any axis.
     any_axis: bool,
+    /// The levels whose nodes this top chooses by the two-level estimate
+    /// (0 for none).
+    two_level_levels: usize,
     rays: &'a [PreparedRay],
     hits: &'a AllHits,
     /// The input triangles (their areas order a leaf's triangles the rays do
@@ -437,20 +443,29 @@ pub fn build_srdh(
     build_srdh_reported(triangles, rays, hits, config).map(|(bvh, _)| bvh)
 }
 
-/// Which tree top an SRDH build kept (its hit price and kernel axes), and why.
+/// How one tree top was shaped (see [`build_srdh_reported`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct TopChoice {
-    /// The exponent of the tree kept.
+pub struct TopVariant {
+    /// Its hit price exponent, one of [`SrdhConfig::hit_exponents`].
     pub hit_exponent: f64,
-    /// Whether the kept tree's front-to-back and back-to-front kernels were
-    /// priced on any axis (see [`KernelAxes`]).
+    /// Whether its front-to-back and back-to-front kernels were priced on
+    /// any axis (see [`KernelAxes`]).
     pub any_axis: bool,
-    /// Box and triangle tests of the training rays on each candidate (the
-    /// SRDH paper's `C(root, r)` summed, under the build's kernels):
-    /// `training_costs[i]` for the `i`-th of [`SrdhConfig::hit_exponents`],
-    /// with direction kernels on the split axis, then on any axis; `None`
-    /// where no such top was shaped.
-    pub training_costs: [[Option<f64>; 2]; HitExponents::MAX],
+    /// Whether its first [`SrdhConfig::two_level_levels`] levels were chosen
+    /// by the two-level estimate.
+    pub two_level: bool,
+}
+
+/// Which tree top an SRDH build kept, and of which.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TopChoice {
+    /// The top kept: the first of the cheapest in `shaped`.
+    pub kept: TopVariant,
+    /// Every top shaped, with the box and triangle tests of the training
+    /// rays on it (the SRDH paper's `C(root, r)` summed, under the build's
+    /// kernels), in the order that breaks ties: by exponent, then split axis
+    /// before any axis, then the one-level estimate before the two-level one.
+    pub shaped: Vec<(TopVariant, f64)>,
 }
 
 impl TopChoice {
@@ -458,10 +473,21 @@ impl TopChoice {
     /// axis, else `"split"`.
     #[must_use]
     pub fn kernel_axes_name(&self) -> &'static str {
-        if self.any_axis {
+        if self.kept.any_axis {
             "any"
         } else {
             "split"
+        }
+    }
+
+    /// `"two-level"` when the kept top's first levels were chosen by the
+    /// two-level estimate, else `"one-level"`.
+    #[must_use]
+    pub fn estimate_name(&self) -> &'static str {
+        if self.kept.two_level {
+            "two-level"
+        } else {
+            "one-level"
         }
     }
 
@@ -469,9 +495,25 @@ impl TopChoice {
     /// on the split axis, so the choice was between the two.
     #[must_use]
     pub fn chose_between_axes(&self) -> bool {
-        self.training_costs
-            .iter()
-            .any(|[split, any]| split.is_some() && any.is_some())
+        self.chose_between(|v| v.any_axis)
+    }
+
+    /// Whether tops were shaped with the two-level estimate as well as
+    /// without it.
+    #[must_use]
+    pub fn chose_between_estimates(&self) -> bool {
+        self.chose_between(|v| v.two_level)
+    }
+
+    fn chose_between(&self, property: impl Fn(&TopVariant) -> bool) -> bool {
+        let with = self.shaped.iter().filter(|(v, _)| property(v)).count();
+        with > 0 && with < self.shaped.len()
+    }
+
+    /// The training rays' cost on the top shaped so, if one was.
+    #[must_use]
+    pub fn cost_of(&self, variant: TopVariant) -> Option<f64> {
+        self.shaped.iter().find(|(v, _)| *v == variant).map(|&(_, cost)| cost)
     }
 }
 
@@ -532,10 +574,23 @@ pub fn build_srdh_reported(
     let prepared: Vec<PreparedRay> = rays.par_iter().map(PreparedRay::new).collect();
     let exponents = config.hit_exponents.as_slice();
     let axis_modes = config.kernel_axes.modes(config.kernels, &prepared);
-    // (hit exponent index, whether direction kernels read any axis), in the
-    // order that breaks ties.
-    let variants: Vec<(usize, bool)> = (0..exponents.len())
-        .flat_map(|e| axis_modes.iter().map(move |&any_axis| (e, any_axis)))
+    let estimates: &[bool] = if config.two_level_levels > 0 {
+        &[false, true]
+    } else {
+        &[false]
+    };
+    // In the order that breaks ties.
+    let variants: Vec<TopVariant> = exponents
+        .iter()
+        .flat_map(|&hit_exponent| {
+            axis_modes.iter().flat_map(move |&any_axis| {
+                estimates.iter().map(move |&two_level| TopVariant {
+                    hit_exponent,
+                    any_axis,
+                    two_level,
+                })
+            })
+        })
         .collect();
     // Each top reorders its own copy of the primitives; the last takes the
     // original.
@@ -544,23 +599,15 @@ pub fn build_srdh_reported(
     let tops: Vec<Top> = copies
         .into_par_iter()
         .zip(&variants)
-        .map(|(prims, &(e, any_axis))| {
-            build_top(
-                config,
-                (exponents[e], any_axis),
-                &prepared,
-                hits,
-                triangles,
-                prims,
-            )
-        })
+        .map(|(prims, variant)| build_top(config, variant, &prepared, hits, triangles, prims))
         .collect();
-    let mut training_costs = [[None; 2]; HitExponents::MAX];
-    for (top, &(e, any_axis)) in tops.iter().zip(&variants) {
-        training_costs[e][usize::from(any_axis)] = Some(top.training_cost);
-    }
+    let shaped: Vec<(TopVariant, f64)> = variants
+        .iter()
+        .zip(&tops)
+        .map(|(&variant, top)| (variant, top.training_cost))
+        .collect();
     // The cheapest, the first of equals; `HitExponents` is never empty.
-    let Some((mut top, &(kept, any_axis))) = tops.into_iter().zip(&variants).reduce(|best, next| {
+    let Some((mut top, &kept)) = tops.into_iter().zip(&variants).reduce(|best, next| {
         if next.0.training_cost < best.0.training_cost {
             next
         } else {
@@ -571,11 +618,7 @@ pub fn build_srdh_reported(
             "no hit exponent to build with".to_string(),
         ));
     };
-    let choice = TopChoice {
-        hit_exponent: exponents[kept],
-        any_axis,
-        training_costs,
-    };
+    let choice = TopChoice { kept, shaped };
     let root = top
         .root
         .take()
@@ -614,7 +657,7 @@ struct Shaped {
 
 fn build_top(
     config: &SrdhConfig,
-    (hit_exponent, any_axis): (f64, bool),
+    variant: &TopVariant,
     rays: &[PreparedRay],
     hits: &AllHits,
     triangles: &[Triangle],
@@ -622,8 +665,13 @@ fn build_top(
 ) -> Top {
     let ctx = Context {
         config,
-        hit_exponent,
-        any_axis,
+        hit_exponent: variant.hit_exponent,
+        any_axis: variant.any_axis,
+        two_level_levels: if variant.two_level {
+            config.two_level_levels
+        } else {
+            0
+        },
         rays,
         hits,
         triangles,
@@ -835,18 +883,56 @@ fn price_splits(
     (bounds, centroids): (&Aabb, &Aabb),
     keep: usize,
 ) -> Vec<Choice> {
-    let config = ctx.config;
-    let binnings = [0, 1, 2].map(|axis| Binning::new(centroids, axis, config.sah.bins));
+    let binnings = [0, 1, 2].map(|axis| Binning::new(centroids, axis, ctx.config.sah.bins));
     if binnings.iter().all(Option::is_none) {
         return Vec::new();
     }
     let bins = Bins::of(prims, &binnings);
+    let rows = binnings.map(|b| b.map(|b| (b, bins.row(&b))));
+    let members = Members {
+        prims,
+        start,
+        side: None,
+    };
+    price_binned(ctx, &members, rays, bounds, &rows, keep)
+}
+
+/// The triangles a pricing covers: those at positions `start..` of
+/// `prims`, or of them the ones whose bin on `side`'s binning falls in its
+/// range (a child of a split not made yet, [`two_level_choice`]).
+struct Members<'p> {
+    prims: &'p [Prim],
+    start: usize,
+    side: Option<(Binning, RangeInclusive<usize>)>,
+}
+
+impl Members<'_> {
+    /// The centroid of the triangle at position `p`, if it is a member.
+    fn centroid(&self, p: usize) -> Option<Vec3A> {
+        let c = self.prims.get(p.checked_sub(self.start)?)?.centroid();
+        match &self.side {
+            Some((binning, range)) if !range.contains(&binning.bin(c)) => None,
+            _ => Some(c),
+        }
+    }
+}
+
+/// [`price_splits`] over `members`, binned in `rows` (their bins on each
+/// binnable axis), within `bounds`.
+fn price_binned(
+    ctx: &Context<'_>,
+    members: &Members<'_>,
+    rays: &[u32],
+    bounds: &Aabb,
+    rows: &[Option<(Binning, &[Bin])>; 3],
+    keep: usize,
+) -> Vec<Choice> {
+    let config = ctx.config;
     let (cb, cp) = (
         f64::from(config.sah.traversal_cost),
         f64::from(config.sah.triangle_cost),
     );
     let parent_area = f64::from(bounds.half_area()).max(f64::MIN_POSITIVE);
-    let end = start + prims.len();
     let mut best = Cheapest {
         keep,
         choices: Vec::with_capacity(keep + 1),
@@ -890,8 +976,10 @@ fn price_splits(
     }
     // [left-first, right-first] × group.
     let mut steps: [[Steps; 8]; 2] = Default::default();
-    for binning in binnings.iter().flatten() {
-        let row = bins.row(binning);
+    let Some(total) = rows.iter().flatten().next().map(|(_, row)| row.iter().map(|b| b.count).sum::<u32>()) else {
+        return Vec::new();
+    };
+    for &(binning, row) in rows.iter().flatten() {
         // The splits priced, by the last bin of their left side. With a
         // shortlist of one, only those after a non-empty bin but the last: a
         // split after an empty bin is the one before it, every count the
@@ -933,7 +1021,6 @@ fn price_splits(
             }
             right_box[i] = acc.bounds;
         }
-        let total = prims.len() as u32;
         for s in steps.iter_mut().flat_map(|kind| &mut kind[..groups]) {
             s.reset(splits);
         }
@@ -942,9 +1029,8 @@ fn price_splits(
             let ray = &ctx.rays[r as usize];
             let mut hit_bins: Option<(usize, usize)> = None;
             for &t in ctx.hits.hits(r as usize) {
-                let p = ctx.position(t);
-                if (start..end).contains(&p) {
-                    let bin = binning.bin(prims[p - start].centroid());
+                if let Some(centroid) = members.centroid(ctx.position(t)) {
+                    let bin = binning.bin(centroid);
                     let (low, high) = hit_bins.get_or_insert((bin, bin));
                     *low = (*low).min(bin);
                     *high = (*high).max(bin);
@@ -1095,7 +1181,7 @@ fn price_splits(
                     }
                 }
                 best.offer(Choice {
-                    binning: *binning,
+                    binning,
                     last_left_bin: cut[i],
                     kernel,
                     kernel_axis,
@@ -1158,11 +1244,12 @@ fn leaf_prior(ctx: &Context<'_>, n: usize) -> f64 {
 
 /// Split `rays` (visiting and crossing the parent) into the rays that visit
 /// and cross each child under `kernel`; also how many visit each child
-/// (test its box), crossing it or not.
+/// (test its box), crossing it or not. `side_of`: the child (0 left, 1
+/// right) of the triangle at a position, `None` outside the parent.
 fn route_rays(
     ctx: &Context<'_>,
     rays: &[u32],
-    children: [Range<usize>; 2],
+    side_of: impl Fn(usize) -> Option<usize>,
     boxes: [&Aabb; 2],
     axis: Axis,
     kernel: Kernel,
@@ -1173,9 +1260,11 @@ fn route_rays(
         let ray = &ctx.rays[r as usize];
         let (mut hit_left, mut hit_right) = (false, false);
         for &t in ctx.hits.hits(r as usize) {
-            let p = ctx.position(t);
-            hit_left |= children[0].contains(&p);
-            hit_right |= children[1].contains(&p);
+            match side_of(ctx.position(t)) {
+                Some(0) => hit_left = true,
+                Some(_) => hit_right = true,
+                None => {}
+            }
         }
         let right_first = kernel.right_first((ray.negative_bits() >> axis.index()) & 1 != 0);
         // A child is skipped when the other one goes first and holds a hit.
@@ -1243,7 +1332,7 @@ fn build_node(
     }
     // The same depth guarantee as the SAH build: with no slack left, halve.
     let balanced = levels_needed(n, config.max_leaf_size) >= config.max_depth - level;
-    if !balanced && !fits && level <= ctx.config.two_level_levels {
+    if !balanced && !fits && level <= ctx.two_level_levels {
         if let Some(chosen) = two_level_choice(ctx, prims, start, &rays, (&bounds, &centroids)) {
             return split(ctx, prims, (start, bounds), level, &rays, chosen, look_ahead);
         }
@@ -1306,53 +1395,77 @@ fn build_node(
 /// two to choose from. The one-level estimate prices a child by its triangle
 /// count; at the top of the tree, where a child is large and its own split
 /// decides what the rays pay, that misjudges (see [`SrdhConfig::two_level_levels`]).
+///
+/// A child's splits are priced on the node's grid: its bins come from the
+/// node's [`PairBins`], not from binning its own triangles on a grid of
+/// their own, so pricing sixteen children costs no pass over the triangles.
 fn two_level_choice(
     ctx: &Context<'_>,
     prims: &mut [Prim],
     start: u32,
     rays: &[u32],
-    bounds: (&Aabb, &Aabb),
+    (bounds, centroids): (&Aabb, &Aabb),
 ) -> Option<Split> {
-    let candidates = price_splits(ctx, prims, start as usize, rays, bounds, TWO_LEVEL_CANDIDATES);
+    let binnings = [0, 1, 2].map(|axis| Binning::new(centroids, axis, ctx.config.sah.bins));
+    if binnings.iter().all(Option::is_none) {
+        return None;
+    }
+    let pairs = PairBins::of(prims, &binnings);
+    let node_rows = binnings.map(|b| b.map(|b| (b, pairs.row(&b, None))));
+    let node = Members {
+        prims,
+        start: start as usize,
+        side: None,
+    };
+    let candidates = price_binned(ctx, &node, rays, bounds, &borrowed(&node_rows), TWO_LEVEL_CANDIDATES);
     if candidates.len() < 2 {
         return None;
     }
     let cb = f64::from(ctx.config.sah.traversal_cost);
     let cp = f64::from(ctx.config.sah.triangle_cost);
-    let (s, n) = (start as usize, prims.len());
     let mut best: Option<(f64, &Choice)> = None;
     for candidate in &candidates {
-        let mut scratch = prims.to_vec();
-        let Split { mid, axis, kernel } = candidate.apply(&mut scratch);
-        // The children's pricing reads the triangles' positions.
-        ctx.record_positions(&scratch, start);
-        let (left, right) = scratch.split_at_mut(mid);
-        let (left_bounds, right_bounds) = (bounds_of(left), bounds_of(right));
+        let split_binning = candidate.binning;
+        let sides = [
+            0..=candidate.last_left_bin,
+            candidate.last_left_bin + 1..=split_binning.bins - 1,
+        ];
+        let child_rows = sides
+            .clone()
+            .map(|side| binnings.map(|b| b.map(|b| (b, pairs.row(&b, Some((split_binning.axis, side.clone())))))));
+        // A child's box: the union of its bins on the split axis.
+        let child_box = |rows: &[Option<(Binning, Vec<Bin>)>; 3]| {
+            rows[split_binning.axis]
+                .as_ref()
+                .map_or(Aabb::EMPTY, |(_, bins)| bins.iter().fold(Aabb::EMPTY, |b, bin| b.union(bin.bounds)))
+        };
+        let boxes = child_rows.each_ref().map(child_box);
         let (child_rays, box_tests) = route_rays(
             ctx,
             rays,
-            [s..s + mid, s + mid..s + n],
-            [&left_bounds.0, &right_bounds.0],
-            axis,
-            kernel,
+            |p| {
+                node.centroid(p)
+                    .map(|c| usize::from(split_binning.bin(c) > candidate.last_left_bin))
+            },
+            [&boxes[0], &boxes[1]],
+            candidate.kernel_axis,
+            candidate.kernel,
         );
         let mut cost = cb * (box_tests[0] + box_tests[1]) as f64;
-        for ((child, child_start), (child_bounds, rays)) in [(left, s), (right, s + mid)]
-            .into_iter()
-            .zip([left_bounds, right_bounds].iter().zip(&child_rays))
-        {
-            // A child that cannot be binned is priced as the one-level
-            // estimate would: every ray crossing it tests all its triangles.
-            cost += price_splits(
-                ctx,
-                child,
-                child_start,
-                rays,
-                (&child_bounds.0, &child_bounds.1),
-                1,
-            )
-            .first()
-            .map_or(cp * child.len() as f64 * rays.len() as f64, |c| c.cost);
+        for (((side, rows), child_box), rays) in sides.into_iter().zip(&child_rows).zip(&boxes).zip(&child_rays) {
+            let child = Members {
+                side: Some((split_binning, side)),
+                ..node
+            };
+            let count = rows[split_binning.axis]
+                .as_ref()
+                .map_or(0, |(_, bins)| bins.iter().map(|b| b.count).sum::<u32>());
+            // A child that cannot be split on this grid is priced as the
+            // one-level estimate would: every ray crossing it tests all its
+            // triangles.
+            cost += price_binned(ctx, &child, rays, child_box, &borrowed(rows), 1)
+                .first()
+                .map_or(cp * f64::from(count) * rays.len() as f64, |c| c.cost);
         }
         if best.is_none_or(|(c, _)| cost < c) {
             best = Some((cost, candidate));
@@ -1360,6 +1473,11 @@ fn two_level_choice(
     }
     // `split` records the kept order's positions.
     best.map(|(_, choice)| choice.apply(prims))
+}
+
+fn borrowed(rows: &[Option<(Binning, Vec<Bin>)>; 3]) -> [Option<(Binning, &[Bin])>; 3] {
+    rows.each_ref()
+        .map(|row| row.as_ref().map(|(b, bins)| (*b, bins.as_slice())))
 }
 
 /// A partition of a node's primitives and the kernel that orders it.
@@ -1441,7 +1559,7 @@ fn split(
     let ([left_rays, right_rays], box_tests) = route_rays(
         ctx,
         rays,
-        [s..s + mid, s + mid..s + n],
+        |p| (s..s + n).contains(&p).then(|| usize::from(p >= s + mid)),
         [&left_bounds, &right_bounds],
         axis,
         kernel,
@@ -1513,24 +1631,18 @@ mod tests {
         // The accounting is exact: a top's training cost is what the rays
         // pay in the finished tree (under the build's kernels).
         for (bvh, choice) in &singles {
-            assert_eq!(choice.training_costs[0], [Some(traced_cost(bvh, &rays)), None]);
+            assert_eq!(choice.shaped, [(choice.kept, traced_cost(bvh, &rays))]);
         }
-        let costs: Vec<f64> = singles
-            .iter()
-            .filter_map(|(_, c)| c.training_costs[0][0])
-            .collect();
+        let costs: Vec<f64> = singles.iter().map(|(_, c)| c.shaped[0].1).collect();
         assert!(
             costs.iter().any(|&c| c != costs[0]),
             "the exponents must build different trees for this test to mean anything"
         );
         let (bvh, choice) = build(&exponents);
-        let split_costs: Vec<Option<f64>> = choice.training_costs[..exponents.len()]
-            .iter()
-            .map(|c| c[0])
-            .collect();
-        assert_eq!(split_costs, costs.iter().copied().map(Some).collect::<Vec<_>>());
+        let shaped: Vec<(f64, f64)> = choice.shaped.iter().map(|(v, c)| (v.hit_exponent, *c)).collect();
+        assert_eq!(shaped, exponents.iter().copied().zip(costs.iter().copied()).collect::<Vec<_>>());
         let best = (0..costs.len()).fold(0, |b, i| if costs[i] < costs[b] { i } else { b });
-        assert_eq!(choice.hit_exponent, exponents[best]);
+        assert_eq!(choice.kept.hit_exponent, exponents[best]);
         assert!(
             bvh.nodes() == singles[best].0.nodes(),
             "the kept tree is that exponent's own"
@@ -1554,9 +1666,12 @@ mod tests {
         let (both, both_choice) = build(KernelAxes::Both);
         let split_cost = traced_cost(&split, &rays);
         let any_cost = traced_cost(&any, &rays);
-        assert_eq!(split_choice.training_costs[0], [Some(split_cost), None]);
-        assert_eq!(any_choice.training_costs[0], [None, Some(any_cost)]);
-        assert_eq!(both_choice.training_costs[0], [Some(split_cost), Some(any_cost)]);
+        let costs = |choice: &TopChoice| -> Vec<(bool, f64)> {
+            choice.shaped.iter().map(|(v, c)| (v.any_axis, *c)).collect()
+        };
+        assert_eq!(costs(&split_choice), [(false, split_cost)]);
+        assert_eq!(costs(&any_choice), [(true, any_cost)]);
+        assert_eq!(costs(&both_choice), [(false, split_cost), (true, any_cost)]);
         assert!(!split_choice.chose_between_axes() && both_choice.chose_between_axes());
         assert_ne!(
             split_cost, any_cost,
@@ -1567,7 +1682,7 @@ mod tests {
         } else {
             (&split, false)
         };
-        assert_eq!(both_choice.any_axis, kept_any);
+        assert_eq!(both_choice.kept.any_axis, kept_any);
         assert!(both.nodes() == kept.nodes() && both.source_index() == kept.source_index());
         for bvh in [&split, &any, &both] {
             for r in &rays {
@@ -1580,8 +1695,18 @@ mod tests {
         }
     }
 
+    /// The training rays' cost on the kept top, the least of those shaped.
+    fn kept_cost(choice: &TopChoice) -> f64 {
+        let kept = choice.cost_of(choice.kept).expect("the kept top was shaped");
+        assert_eq!(
+            kept,
+            choice.shaped.iter().map(|&(_, c)| c).fold(f64::INFINITY, f64::min)
+        );
+        kept
+    }
+
     #[test]
-    fn the_two_level_estimate_keeps_the_accounting_exact_and_changes_the_top() {
+    fn the_two_level_estimate_shapes_second_tops_and_keeps_the_cheapest() {
         let (triangles, rays, sah, hits) = traced_scene(8, 3000, 600);
         let build = |two_level_levels: usize| {
             let config = SrdhConfig {
@@ -1590,21 +1715,23 @@ mod tests {
             };
             build_srdh_reported(&triangles, &rays, &hits, &config).unwrap()
         };
-        let (one, _) = build(0);
+        let (one, one_choice) = build(0);
         let (two, choice) = build(3);
-        let kept = choice.training_costs[..2]
-            .iter()
-            .filter_map(|c| c[0])
-            .fold(f64::INFINITY, f64::min);
+        assert!(!one_choice.chose_between_estimates() && choice.chose_between_estimates());
+        // The one-level tops are shaped as without the option.
+        let one_level: Vec<_> = choice.shaped.iter().filter(|(v, _)| !v.two_level).copied().collect();
+        assert_eq!(one_level, one_choice.shaped);
         assert_eq!(
-            kept,
+            kept_cost(&choice),
             traced_cost(&two, &rays),
             "the kept top's cost is what its rays pay"
         );
+        let two_level = choice.shaped.iter().filter(|(v, _)| v.two_level);
         assert!(
-            one.nodes() != two.nodes(),
+            two_level.zip(&one_level).all(|((_, two), (_, one))| two != one),
             "the two-level estimate must choose differently here"
         );
+        assert_eq!(one.nodes() == two.nodes(), !choice.kept.two_level);
         for r in &rays {
             assert_eq!(
                 srdh_core::occluded(&two.view(), r),
@@ -1631,7 +1758,7 @@ mod tests {
         let (split, _) = build(KernelAxes::Split);
         for axes in [KernelAxes::Any, KernelAxes::Both] {
             let (bvh, choice) = build(axes);
-            assert!(!choice.any_axis && !choice.chose_between_axes(), "{axes:?}");
+            assert!(!choice.kept.any_axis && !choice.chose_between_axes(), "{axes:?}");
             assert!(bvh.nodes() == split.nodes(), "{axes:?}: the same tree");
         }
     }
@@ -1655,10 +1782,7 @@ mod tests {
                     ..SrdhConfig::default()
                 };
                 let (bvh, choice) = build_srdh_reported(&triangles, &rays, &hits, &config).unwrap();
-                let best = choice.training_costs[..2]
-                    .iter()
-                    .filter_map(|c| c[0])
-                    .fold(f64::INFINITY, f64::min);
+                let best = kept_cost(&choice);
                 assert_eq!(best, traced_cost(&bvh, &rays), "seed {seed}: the kept top's cost");
                 best
             };

@@ -562,6 +562,31 @@ fn both_kernel_axes_bake_the_brute_force_answers_and_say_which_they_kept() {
 }
 
 #[test]
+fn two_level_tops_bake_the_brute_force_answers_and_say_which_was_kept() {
+    let f = Fixture::new();
+    let scene = f.path("scene.toml");
+    let rays = f.path("eval.rays");
+    ok(args!["rays", scene, "--res", "24", "-o", rays]);
+    let expected = brute_force(&scene, &rays);
+    let blob = f.path("two.srdh");
+    let out = ok(args![
+        "bake",
+        scene,
+        "-o",
+        blob,
+        "--two-level-estimate",
+        "3",
+        "--train-res",
+        "8"
+    ]);
+    assert!(out.contains(", kept of 0.9,1 × one,two-level)"), "{out}");
+    assert!(out.contains("-level estimate, kept of"), "{out}");
+    let occ = f.path("two.occ");
+    ok(args!["trace", blob, rays, "-o", occ]);
+    assert_eq!(std::fs::read(&occ).unwrap(), expected);
+}
+
+#[test]
 fn rays_are_the_librarys_rays_and_empty_sets_trace() {
     let f = Fixture::new();
     let scene = f.path("scene.toml");

@@ -91,9 +91,11 @@ pub struct BuildArgs {
         value_parser = clap::value_parser!(u32).range(1..=64)
     )]
     pub look_ahead: u32,
-    /// At the SRDH build's nodes of the first LEVELS levels, price the eight
-    /// cheapest candidate splits again with each child at its own best
-    /// split's price, and keep the cheapest (0: off; a slower bake).
+    /// Also shape each SRDH tree top by the two-level estimate: at its nodes
+    /// of the first LEVELS levels, price the eight cheapest candidate splits
+    /// again with each child at its own best split's price, and keep the
+    /// cheapest; the top whose training rays cost least is kept (0: off;
+    /// twice the tops to shape).
     #[arg(
         long,
         value_name = "LEVELS",
@@ -261,22 +263,33 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             },
             times.final_s
         ));
-        if let Some(choice) = times.top_kept {
-            let axes = if choice.any_axis {
-                ", direction kernels on any axis,"
+        if let Some(choice) = &times.top_kept {
+            let axes = if choice.kept.any_axis {
+                ", direction kernels on any axis"
             } else if choice.chose_between_axes() {
-                ", direction kernels on the split axis,"
+                ", direction kernels on the split axis"
             } else {
                 ""
             };
-            let offered = if choice.chose_between_axes() {
+            let estimate = if choice.chose_between_estimates() {
+                format!(", {} estimate", choice.estimate_name())
+            } else {
+                String::new()
+            };
+            let offered_axes = if choice.chose_between_axes() {
                 " × split,any"
             } else {
                 ""
             };
+            let offered_estimates = if choice.chose_between_estimates() {
+                " × one,two-level"
+            } else {
+                ""
+            };
+            let comma = if axes.is_empty() && estimate.is_empty() { "" } else { "," };
             stages.push_str(&format!(
-                " (hit exponent {}{axes} kept of {}{offered})",
-                choice.hit_exponent, config.srdh.hit_exponents
+                " (hit exponent {}{axes}{estimate}{comma} kept of {}{offered_axes}{offered_estimates})",
+                choice.kept.hit_exponent, config.srdh.hit_exponents
             ));
         }
     }

@@ -166,5 +166,14 @@ pub fn print_report(report: &BenchReport, train_res: u32) {
             .zip(axes.srdh_perfect)
             .map_or(String::new(), |(e, a)| format!(", srdh-perfect {e} ({a} axis)"))
     );
+    if let Some(kept) = &report.estimates_kept {
+        println!(
+            "estimate kept: srdh-lr {}, srdh-all {}{}",
+            kept.srdh_lr,
+            kept.srdh_all,
+            kept.srdh_perfect
+                .map_or(String::new(), |e| format!(", srdh-perfect {e}"))
+        );
+    }
     println!("cost = box tests + triangle tests per ray; \"vs best\" compares with the cheapest fixed-order SAH baseline");
 }
