@@ -4,9 +4,9 @@
 
 use crate::tree::{Aabb, BuildNode, Bvh};
 use glam::Vec3A;
-use std::ops::RangeInclusive;
 use rayon::prelude::*;
 use srdh_core::{Axis, Kernel, TreeError, Triangle, MAX_DEPTH, MAX_LEAF_TRIANGLES, MAX_TRIANGLES};
+use std::ops::RangeInclusive;
 
 /// Most bins per axis a build may use.
 pub const MAX_BINS: usize = 256;
@@ -378,10 +378,9 @@ impl PairBins {
             Some((a, _)) if *a != axis => *a,
             _ => (axis + 1) % 3,
         };
-        let (pair, axis_first) = match AXIS_PAIRS.iter().position(|&p| p == (axis, other)) {
-            Some(pair) => (pair, true),
-            None => (AXIS_PAIRS.iter().position(|&p| p == (other, axis)).unwrap_or(0), false),
-        };
+        // Pairs are ordered by their axes: (x, y) 0, (x, z) 1, (y, z) 2.
+        let pair = axis.min(other) + axis.max(other) - 1;
+        let axis_first = axis < other;
         let square = self.stride * self.stride;
         let other_bins = self.binnings[other].map_or(1, |b| b.bins);
         for (i, bin) in row.iter_mut().enumerate() {
@@ -591,7 +590,10 @@ mod tests {
             let pairs = PairBins::of(&prims, &binnings);
             let whole = Bins::of(&prims, &binnings);
             let same = |a: &[Bin], b: &[Bin]| {
-                a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.count == y.count && x.bounds == y.bounds)
+                a.len() == b.len()
+                    && a.iter()
+                        .zip(b)
+                        .all(|(x, y)| x.count == y.count && x.bounds == y.bounds)
             };
             for split in binnings.iter().flatten() {
                 assert!(same(&pairs.row(split, None), whole.row(split)));

@@ -117,24 +117,33 @@
 //!   very rays 24.20 tests each against its own 25.86 (the tree another
 //!   training set led to, traced with `srdh trace` on `srdh rays … --res
 //!   16`): the split that leads there ranks third or fourth by the estimate.
-//!   Priced again with each child at its own best split, the eight cheapest
-//!   candidates at the first three levels (`srdh bench … --two-level-estimate
-//!   3`, 16×16): conference −19.9% → −29.6% (the default's perfect
-//!   information: −21.0%; the option's: −30.1%), crytek_sponza −58.1% → −59.0%, sibenik −20.9% → −21.4%, bunny
-//!   −5.7% → −6.0%, sponza −50.3% → −50.0%, armadillo −6.6% → −4.4%,
-//!   cornell_box the same. Over the seven training sets of the stability
-//!   study: conference −20.3% → −26.8%, sponza −50.8% → −51.7%, bunny −6.1%
-//!   → −6.7%, crytek_sponza −55.8% → −56.4% (spread 5.7 → 10.8 points),
-//!   sibenik −20.3% → −19.7%, armadillo −4.4% → −3.6%, cornell_box the same
-//!   (two levels: conference −27.0%, crytek_sponza −54.6%, armadillo −3.3%).
-//!   Four candidates miss conference's split and cornell_box's better tree.
-//!   It costs sixteen child pricings per node so treated: the SRDH stage at
-//!   three levels took 1.85× the SAH build instead of 1.18× on conference,
-//!   3.13× instead of 1.94× on sibenik, 2.37× instead of 1.33× on
-//!   crytek_sponza, 2.56× instead of 1.46× on sponza, 3.10× instead of
-//!   2.02× on bunny, 2.56× instead of 1.27× on armadillo (median of three
-//!   alternating `srdh bench … --passes 0 --no-perfect` runs), which is why
-//!   it is not the default.
+//!   The option prices the eight cheapest candidates at the first levels
+//!   again, each child at its own best split, and shapes a second set of
+//!   tops so; the training rays pick between them as between exponents.
+//!   Applied alone (the option's first form) it lost where the training
+//!   rays are few: armadillo (93 rays) −6.6% → −4.4%, bunny −5.7% → −5.5%,
+//!   sponza −50.3% → −50.0%; but there its tops also cost the training rays
+//!   more (armadillo 33.28 tests per ray against 31.38, bunny 32.69 against
+//!   32.45, sponza 26.44 against 26.22; conference 22.07 against 25.71), so
+//!   the selection keeps the one-level tops there. With three levels, 16×16
+//!   (`srdh bench … --two-level-estimate 3`): srdh-all conference −19.9% →
+//!   −29.6%, sibenik −20.9% → −21.4%, srdh-lr sponza −46.6% → −50.8%, every
+//!   other figure as the default's; perfect information conference −21.0% →
+//!   −30.1%, crytek_sponza −57.0% → −60.5%. Over the seven training sets of
+//!   the stability study: conference −20.3% → −27.0%, crytek_sponza −55.8%
+//!   → −56.8%, sponza −50.8% → −51.5%, bunny −6.1% → −6.5%, sibenik −20.3%
+//!   both (spread 6.3 → 2.7 points), armadillo −4.4% → −3.8% (at 14×14 a
+//!   two-level top wins on the training rays and costs the test rays 4.2
+//!   points), cornell_box the same. Eight candidates, not four: four miss
+//!   conference's split and cornell_box's better tree. A child is priced on
+//!   its parent's grid from the parent's `sah::PairBins`, so a two-level top
+//!   costs what a one-level top does; the price is the second set of tops:
+//!   the SRDH stage took 2.92× the SAH build instead of 2.00× on sibenik
+//!   (82 ms instead of 54), 2.33× instead of 1.60× on bunny, 2.09× instead
+//!   of 1.45× on sponza, 1.81× instead of 1.35× on armadillo, 1.73× instead
+//!   of 1.33× on crytek_sponza, 1.62× instead of 1.22× on conference
+//!   (median of three alternating `srdh bench … --passes 0 --no-perfect`
+//!   runs), past the stage budget, which is why it is not the default.
 //!
 //! Pricing all `bins − 1` splits × kernels on an axis takes one pass over the
 //! node's rays plus `O(bins)`: each ray's contribution is a step function of
@@ -142,13 +151,13 @@
 
 use crate::allhits::AllHits;
 use crate::sah::{
-    self, bounds_of, levels_needed, median_split, partition, Bin, Binning, Bins, PairBins, BuildError, Prim, SahConfig,
-    PARALLEL_THRESHOLD,
+    self, bounds_of, levels_needed, median_split, partition, Bin, Binning, Bins, BuildError, PairBins, Prim,
+    SahConfig, PARALLEL_THRESHOLD,
 };
 use crate::tree::{doubled_area, leaf_order, Aabb, BuildNode, Bvh};
+use glam::Vec3A;
 use rayon::prelude::*;
 use srdh_core::{Axis, Kernel, PreparedRay, Ray, Triangle};
-use glam::Vec3A;
 use std::ops::RangeInclusive;
 use std::sync::atomic::{AtomicU32, Ordering};
 
@@ -513,7 +522,10 @@ impl TopChoice {
     /// The training rays' cost on the top shaped so, if one was.
     #[must_use]
     pub fn cost_of(&self, variant: TopVariant) -> Option<f64> {
-        self.shaped.iter().find(|(v, _)| *v == variant).map(|&(_, cost)| cost)
+        self.shaped
+            .iter()
+            .find(|(v, _)| *v == variant)
+            .map(|&(_, cost)| cost)
     }
 }
 
@@ -976,7 +988,12 @@ fn price_binned(
     }
     // [left-first, right-first] × group.
     let mut steps: [[Steps; 8]; 2] = Default::default();
-    let Some(total) = rows.iter().flatten().next().map(|(_, row)| row.iter().map(|b| b.count).sum::<u32>()) else {
+    let Some(total) = rows
+        .iter()
+        .flatten()
+        .next()
+        .map(|(_, row)| row.iter().map(|b| b.count).sum::<u32>())
+    else {
         return Vec::new();
     };
     for &(binning, row) in rows.iter().flatten() {
@@ -1417,7 +1434,14 @@ fn two_level_choice(
         start: start as usize,
         side: None,
     };
-    let candidates = price_binned(ctx, &node, rays, bounds, &borrowed(&node_rows), TWO_LEVEL_CANDIDATES);
+    let candidates = price_binned(
+        ctx,
+        &node,
+        rays,
+        bounds,
+        &borrowed(&node_rows),
+        TWO_LEVEL_CANDIDATES,
+    );
     if candidates.len() < 2 {
         return None;
     }
@@ -1430,14 +1454,16 @@ fn two_level_choice(
             0..=candidate.last_left_bin,
             candidate.last_left_bin + 1..=split_binning.bins - 1,
         ];
-        let child_rows = sides
-            .clone()
-            .map(|side| binnings.map(|b| b.map(|b| (b, pairs.row(&b, Some((split_binning.axis, side.clone())))))));
+        let child_rows = sides.clone().map(|side| {
+            binnings.map(|b| b.map(|b| (b, pairs.row(&b, Some((split_binning.axis, side.clone()))))))
+        });
         // A child's box: the union of its bins on the split axis.
         let child_box = |rows: &[Option<(Binning, Vec<Bin>)>; 3]| {
             rows[split_binning.axis]
                 .as_ref()
-                .map_or(Aabb::EMPTY, |(_, bins)| bins.iter().fold(Aabb::EMPTY, |b, bin| b.union(bin.bounds)))
+                .map_or(Aabb::EMPTY, |(_, bins)| {
+                    bins.iter().fold(Aabb::EMPTY, |b, bin| b.union(bin.bounds))
+                })
         };
         let boxes = child_rows.each_ref().map(child_box);
         let (child_rays, box_tests) = route_rays(
@@ -1452,7 +1478,9 @@ fn two_level_choice(
             candidate.kernel,
         );
         let mut cost = cb * (box_tests[0] + box_tests[1]) as f64;
-        for (((side, rows), child_box), rays) in sides.into_iter().zip(&child_rows).zip(&boxes).zip(&child_rays) {
+        for (((side, rows), child_box), rays) in
+            sides.into_iter().zip(&child_rows).zip(&boxes).zip(&child_rays)
+        {
             let child = Members {
                 side: Some((split_binning, side)),
                 ..node
@@ -1475,6 +1503,7 @@ fn two_level_choice(
     best.map(|(_, choice)| choice.apply(prims))
 }
 
+/// Owned rows as [`price_binned`] reads them.
 fn borrowed(rows: &[Option<(Binning, Vec<Bin>)>; 3]) -> [Option<(Binning, &[Bin])>; 3] {
     rows.each_ref()
         .map(|row| row.as_ref().map(|(b, bins)| (*b, bins.as_slice())))
@@ -1640,7 +1669,14 @@ mod tests {
         );
         let (bvh, choice) = build(&exponents);
         let shaped: Vec<(f64, f64)> = choice.shaped.iter().map(|(v, c)| (v.hit_exponent, *c)).collect();
-        assert_eq!(shaped, exponents.iter().copied().zip(costs.iter().copied()).collect::<Vec<_>>());
+        assert_eq!(
+            shaped,
+            exponents
+                .iter()
+                .copied()
+                .zip(costs.iter().copied())
+                .collect::<Vec<_>>()
+        );
         let best = (0..costs.len()).fold(0, |b, i| if costs[i] < costs[b] { i } else { b });
         assert_eq!(choice.kept.hit_exponent, exponents[best]);
         assert!(
@@ -1700,7 +1736,11 @@ mod tests {
         let kept = choice.cost_of(choice.kept).expect("the kept top was shaped");
         assert_eq!(
             kept,
-            choice.shaped.iter().map(|&(_, c)| c).fold(f64::INFINITY, f64::min)
+            choice
+                .shaped
+                .iter()
+                .map(|&(_, c)| c)
+                .fold(f64::INFINITY, f64::min)
         );
         kept
     }
@@ -1719,7 +1759,12 @@ mod tests {
         let (two, choice) = build(3);
         assert!(!one_choice.chose_between_estimates() && choice.chose_between_estimates());
         // The one-level tops are shaped as without the option.
-        let one_level: Vec<_> = choice.shaped.iter().filter(|(v, _)| !v.two_level).copied().collect();
+        let one_level: Vec<_> = choice
+            .shaped
+            .iter()
+            .filter(|(v, _)| !v.two_level)
+            .copied()
+            .collect();
         assert_eq!(one_level, one_choice.shaped);
         assert_eq!(
             kept_cost(&choice),

@@ -286,7 +286,11 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             } else {
                 ""
             };
-            let comma = if axes.is_empty() && estimate.is_empty() { "" } else { "," };
+            let comma = if axes.is_empty() && estimate.is_empty() {
+                ""
+            } else {
+                ","
+            };
             stages.push_str(&format!(
                 " (hit exponent {}{axes}{estimate}{comma} kept of {}{offered_axes}{offered_estimates})",
                 choice.kept.hit_exponent, config.srdh.hit_exponents
