@@ -1413,9 +1413,9 @@ fn build_node(
 /// count; at the top of the tree, where a child is large and its own split
 /// decides what the rays pay, that misjudges (see [`SrdhConfig::two_level_levels`]).
 ///
-/// A child's splits are priced on the node's grid: its bins come from the
-/// node's [`PairBins`], not from binning its own triangles on a grid of
-/// their own, so pricing sixteen children costs no pass over the triangles.
+/// A child's splits are priced on the node's grid ([`NodeGrid`]), not on a
+/// grid of its own: at a large node, pricing sixteen children then costs no
+/// pass over their triangles.
 fn two_level_choice(
     ctx: &Context<'_>,
     prims: &mut [Prim],
@@ -1427,8 +1427,8 @@ fn two_level_choice(
     if binnings.iter().all(Option::is_none) {
         return None;
     }
-    let pairs = PairBins::of(prims, &binnings);
-    let node_rows = binnings.map(|b| b.map(|b| (b, pairs.row(&b, None))));
+    let grid = NodeGrid::new(prims, binnings, ctx.config.sah.bins);
+    let node_rows = grid.rows(None);
     let node = Members {
         prims,
         start: start as usize,
@@ -1454,9 +1454,7 @@ fn two_level_choice(
             0..=candidate.last_left_bin,
             candidate.last_left_bin + 1..=split_binning.bins - 1,
         ];
-        let child_rows = sides.clone().map(|side| {
-            binnings.map(|b| b.map(|b| (b, pairs.row(&b, Some((split_binning.axis, side.clone()))))))
-        });
+        let child_rows = sides.clone().map(|side| grid.rows(Some((split_binning, side))));
         // A child's box: the union of its bins on the split axis.
         let child_box = |rows: &[Option<(Binning, Vec<Bin>)>; 3]| {
             rows[split_binning.axis]
@@ -1501,6 +1499,48 @@ fn two_level_choice(
     }
     // `split` records the kept order's positions.
     best.map(|(_, choice)| choice.apply(prims))
+}
+
+/// A node's triangles binned on its grid, for the rows of the node and of
+/// the children of any split on that grid: summed from [`PairBins`] where
+/// the node has more triangles than a pair of axes has cells, else by
+/// binning the child's triangles, whichever is cheaper (the rows are the
+/// same: `sah::tests::pair_bins_give_each_child_the_bins_of_its_own_triangles`).
+struct NodeGrid<'p> {
+    prims: &'p [Prim],
+    binnings: [Option<Binning>; 3],
+    pairs: Option<PairBins>,
+}
+
+impl<'p> NodeGrid<'p> {
+    fn new(prims: &'p [Prim], binnings: [Option<Binning>; 3], bins: usize) -> NodeGrid<'p> {
+        let pairs = (prims.len() > bins * bins).then(|| PairBins::of(prims, &binnings));
+        NodeGrid {
+            prims,
+            binnings,
+            pairs,
+        }
+    }
+
+    /// The bins of the triangles whose bin on `side`'s binning lies in its
+    /// range (all the node's, with `None`).
+    fn rows(&self, side: Option<(Binning, RangeInclusive<usize>)>) -> [Option<(Binning, Vec<Bin>)>; 3] {
+        if let Some(pairs) = &self.pairs {
+            let side = side.map(|(binning, range)| (binning.axis, range));
+            return self.binnings.map(|b| b.map(|b| (b, pairs.row(&b, side.clone()))));
+        }
+        let members: Vec<Prim> = match &side {
+            Some((binning, range)) => self
+                .prims
+                .iter()
+                .filter(|p| range.contains(&binning.bin(p.centroid())))
+                .copied()
+                .collect(),
+            None => self.prims.to_vec(),
+        };
+        let bins = Bins::of(&members, &self.binnings);
+        self.binnings.map(|b| b.map(|b| (b, bins.row(&b).to_vec())))
+    }
 }
 
 /// Owned rows as [`price_binned`] reads them.
