@@ -234,13 +234,45 @@ pub struct SrdhConfig {
     pub leaf_rule: LeafRule,
     /// Where the greedy choice looks one level further.
     pub look_ahead: LookAhead,
-    /// Where a second set of tops is shaped by the two-level estimate: at the
-    /// nodes of the first this many levels (the root is level 1), the
-    /// [`TWO_LEVEL_CANDIDATES`] cheapest splits by the one-level estimate are
-    /// priced again with each child at its own best split's price, and the
-    /// cheapest by that kept. Each top is then shaped both ways and the one
-    /// whose training rays cost least kept; 0 shapes only the one-level tops.
+    /// Where the two-level estimate chooses, in the tops [`TwoLevelTops`]
+    /// says: at the nodes of the first this many levels (the root is level
+    /// one) that do not look ahead, the [`TWO_LEVEL_CANDIDATES`] cheapest
+    /// splits by the one-level estimate are priced again with each child at
+    /// its own best split's price, and the cheapest by that kept; 0 shapes
+    /// every top by the one-level estimate.
     pub two_level_levels: usize,
+    /// Which tops the two-level estimate shapes.
+    pub two_level_tops: TwoLevelTops,
+}
+
+/// Which tree tops [`SrdhConfig::two_level_levels`] applies to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TwoLevelTops {
+    /// The tops whose hit exponent is below 1; the top of the paper's
+    /// exponent keeps the paper's one-level estimate. So the paper's build is
+    /// always a candidate, and the richer model is kept only where the
+    /// training rays find it cheaper, at no extra top to shape.
+    BelowOne,
+    /// Every top.
+    All,
+    /// Every top twice, with the one-level and the two-level estimate: twice
+    /// the tops to shape.
+    Both,
+}
+
+impl TwoLevelTops {
+    /// Whether the top of `hit_exponent` is shaped by the one-level and by
+    /// the two-level estimate (`false`, `true`), in the order that breaks
+    /// ties; `levels` 0 shapes only one-level tops.
+    fn estimates(self, hit_exponent: f64, levels: usize) -> &'static [bool] {
+        match self {
+            _ if levels == 0 => &[false],
+            TwoLevelTops::BelowOne if hit_exponent < 1.0 => &[true],
+            TwoLevelTops::BelowOne => &[false],
+            TwoLevelTops::All => &[true],
+            TwoLevelTops::Both => &[false, true],
+        }
+    }
 }
 
 /// Candidates [`SrdhConfig::two_level_levels`] prices again: on conference
@@ -398,7 +430,8 @@ impl Default for SrdhConfig {
             kernel_axes: KernelAxes::Split,
             leaf_rule: LeafRule::Sah,
             look_ahead: LookAhead::DEFAULT,
-            two_level_levels: 0,
+            two_level_levels: 3,
+            two_level_tops: TwoLevelTops::BelowOne,
         }
     }
 }
@@ -463,6 +496,21 @@ pub struct TopVariant {
     /// Whether its first [`SrdhConfig::two_level_levels`] levels were chosen
     /// by the two-level estimate.
     pub two_level: bool,
+}
+
+/// `0.9 two-level`, `1 any-axis`: the hit exponent, then how the top
+/// differs from the paper's (split-axis kernels, one-level estimate).
+impl std::fmt::Display for TopVariant {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.hit_exponent)?;
+        if self.any_axis {
+            write!(f, " any-axis")?;
+        }
+        if self.two_level {
+            write!(f, " two-level")?;
+        }
+        Ok(())
+    }
 }
 
 /// Which tree top an SRDH build kept, and of which.
@@ -586,15 +634,13 @@ pub fn build_srdh_reported(
     let prepared: Vec<PreparedRay> = rays.par_iter().map(PreparedRay::new).collect();
     let exponents = config.hit_exponents.as_slice();
     let axis_modes = config.kernel_axes.modes(config.kernels, &prepared);
-    let estimates: &[bool] = if config.two_level_levels > 0 {
-        &[false, true]
-    } else {
-        &[false]
-    };
     // In the order that breaks ties.
     let variants: Vec<TopVariant> = exponents
         .iter()
         .flat_map(|&hit_exponent| {
+            let estimates = config
+                .two_level_tops
+                .estimates(hit_exponent, config.two_level_levels);
             axis_modes.iter().flat_map(move |&any_axis| {
                 estimates.iter().map(move |&two_level| TopVariant {
                     hit_exponent,
@@ -1349,12 +1395,13 @@ fn build_node(
     }
     // The same depth guarantee as the SAH build: with no slack left, halve.
     let balanced = levels_needed(n, config.max_leaf_size) >= config.max_depth - level;
-    if !balanced && !fits && level <= ctx.two_level_levels {
+    let looks_here = look_ahead && ctx.config.look_ahead.applies(n, rays.len(), ctx.rays.len());
+    // Where the look-ahead counts exactly, no estimate is needed.
+    if !balanced && !fits && !looks_here && level <= ctx.two_level_levels {
         if let Some(chosen) = two_level_choice(ctx, prims, start, &rays, (&bounds, &centroids)) {
             return split(ctx, prims, (start, bounds), level, &rays, chosen, look_ahead);
         }
     }
-    let looks_here = look_ahead && ctx.config.look_ahead.applies(n, rays.len(), ctx.rays.len());
     let candidates = if balanced {
         Vec::new()
     } else {
@@ -1786,11 +1833,12 @@ mod tests {
     }
 
     #[test]
-    fn the_two_level_estimate_shapes_second_tops_and_keeps_the_cheapest() {
+    fn both_estimates_shape_second_tops_and_keep_the_cheapest() {
         let (triangles, rays, sah, hits) = traced_scene(8, 3000, 600);
         let build = |two_level_levels: usize| {
             let config = SrdhConfig {
                 two_level_levels,
+                two_level_tops: TwoLevelTops::Both,
                 ..SrdhConfig::default()
             };
             build_srdh_reported(&triangles, &rays, &hits, &config).unwrap()
@@ -1798,7 +1846,7 @@ mod tests {
         let (one, one_choice) = build(0);
         let (two, choice) = build(3);
         assert!(!one_choice.chose_between_estimates() && choice.chose_between_estimates());
-        // The one-level tops are shaped as without the option.
+        // The one-level tops are shaped as without the two-level estimate.
         let one_level: Vec<_> = choice
             .shaped
             .iter()
@@ -1823,6 +1871,34 @@ mod tests {
                 srdh_core::occluded(&sah.view(), r)
             );
         }
+    }
+
+    /// By default the paper's top (exponent 1, one-level estimate) and a
+    /// two-level top per exponent below 1 are shaped, each as it would be
+    /// alone, and the cheapest kept.
+    #[test]
+    fn the_paper_top_and_two_level_tops_below_exponent_one_compete() {
+        let (triangles, rays, _, hits) = traced_scene(8, 3000, 600);
+        let build = |exponents: &[f64], two_level_tops: TwoLevelTops| {
+            let config = SrdhConfig {
+                hit_exponents: HitExponents::new(exponents).unwrap(),
+                two_level_tops,
+                ..SrdhConfig::default()
+            };
+            build_srdh_reported(&triangles, &rays, &hits, &config).unwrap()
+        };
+        let (bvh, choice) = build(&[0.5, 0.9, 1.0], TwoLevelTops::BelowOne);
+        let shaped: Vec<(f64, bool)> = choice
+            .shaped
+            .iter()
+            .map(|(v, _)| (v.hit_exponent, v.two_level))
+            .collect();
+        assert_eq!(shaped, [(0.5, true), (0.9, true), (1.0, false)]);
+        assert_eq!(kept_cost(&choice), traced_cost(&bvh, &rays));
+        let (_, paper) = build(&[1.0], TwoLevelTops::BelowOne);
+        let (_, forced) = build(&[0.9], TwoLevelTops::All);
+        assert_eq!(choice.cost_of(paper.kept), Some(paper.shaped[0].1));
+        assert_eq!(choice.cost_of(forced.kept), Some(forced.shaped[0].1));
     }
 
     #[test]
@@ -1859,11 +1935,14 @@ mod tests {
         for seed in 0..12 {
             let (triangles, rays, _, hits) = traced_scene(seed, 24 + 4 * seed as usize, 300);
             let cost = |candidates: usize| {
+                // The two-level estimate steps aside where the look-ahead
+                // applies, but not where it does not (one candidate).
                 let config = SrdhConfig {
                     look_ahead: LookAhead {
                         candidates,
                         ..LookAhead::DEFAULT
                     },
+                    two_level_levels: 0,
                     ..SrdhConfig::default()
                 };
                 let (bvh, choice) = build_srdh_reported(&triangles, &rays, &hits, &config).unwrap();

@@ -321,6 +321,10 @@ fn bad_options_and_outputs_are_one_line_errors() {
         &["--two-level-estimate", "'65'", "0..=64"],
     );
     fails(
+        args!["bake", scene, "-o", x, "--two-level-tops", "some"],
+        &["--two-level-tops", "'some'", "below-one, all, both"],
+    );
+    fails(
         args!["bake", scene, "-o", x, "--bins", "1"],
         &["bins is 1", "2 to 256"],
     );
@@ -551,11 +555,11 @@ fn both_kernel_axes_bake_the_brute_force_answers_and_say_which_they_kept() {
     ]);
     // The lights sit above the scene, so its shadow rays head several ways:
     // a top was shaped for each kernel axis mode.
-    assert!(out.contains(", kept of 0.9,1 × split,any)"), "{out}");
     assert!(
-        out.contains("(hit exponent ") && out.contains(", direction kernels on "),
+        out.contains(" of 0.9 two-level, 0.9 any-axis two-level, 1, 1 any-axis)"),
         "{out}"
     );
+    assert!(out.contains("(kept "), "{out}");
     let occ = f.path("both.occ");
     ok(args!["trace", blob, rays, "-o", occ]);
     assert_eq!(std::fs::read(&occ).unwrap(), expected);
@@ -574,13 +578,13 @@ fn two_level_tops_bake_the_brute_force_answers_and_say_which_was_kept() {
         scene,
         "-o",
         blob,
-        "--two-level-estimate",
-        "3",
+        "--two-level-tops",
+        "both",
         "--train-res",
         "8"
     ]);
-    assert!(out.contains(", kept of 0.9,1 × one,two-level)"), "{out}");
-    assert!(out.contains("-level estimate, kept of"), "{out}");
+    assert!(out.contains(" of 0.9, 0.9 two-level, 1, 1 two-level)"), "{out}");
+    assert!(out.contains("(kept "), "{out}");
     let occ = f.path("two.occ");
     ok(args!["trace", blob, rays, "-o", occ]);
     assert_eq!(std::fs::read(&occ).unwrap(), expected);

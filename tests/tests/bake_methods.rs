@@ -94,8 +94,14 @@ fn bench_report_has_the_documented_schema() {
     for key in ["srdh_all", "srdh_perfect"] {
         assert_eq!(json["kernel_axes_kept"][key], "split", "kernel_axes_kept.{key}");
     }
-    // By default no two-level tops are shaped, so there is no estimate to keep.
-    assert!(json["estimates_kept"].is_null(), "estimates_kept");
+    // By default two-level tops are shaped too: each build says which it kept.
+    for key in ["srdh_lr", "srdh_all", "srdh_perfect"] {
+        let kept = &json["estimates_kept"][key];
+        assert!(
+            kept == "one-level" || kept == "two-level",
+            "estimates_kept.{key} is {kept}"
+        );
+    }
     // Every method answered every test ray alike (run_bench checks), and the
     // oracle bounds every kernel assignment of the SAH tree from below.
     let nodes = |name: &str| report.method(name).unwrap().nodes_per_ray;

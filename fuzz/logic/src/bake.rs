@@ -8,7 +8,9 @@ use srdh_build::bake::{self, BakeConfig, Method};
 use srdh_build::blob::encode_blob;
 use srdh_build::sah::{build_sah, BuildError, SahConfig, MAX_BINS};
 use srdh_build::scene::{Camera, Light, Scene};
-use srdh_build::srdh::{build_srdh, CostModel, KernelAxes, KernelSet, LeafRule, LookAhead, SrdhConfig};
+use srdh_build::srdh::{
+    build_srdh, CostModel, KernelAxes, KernelSet, LeafRule, LookAhead, SrdhConfig, TwoLevelTops,
+};
 use srdh_build::tree::Bvh;
 use srdh_core::{BvhView, Kernel, PreparedRay, Ray, Triangle, MAX_DEPTH, MAX_LEAF_TRIANGLES};
 
@@ -124,7 +126,8 @@ pub mod flags {
 /// (`i8`, or little-endian `i16` with [`flags::WIDE`]), then rays ([`RayCase`])
 /// until the input ends (at most 64). Coordinates are multiplied by the
 /// scale (bits 0–2 of `scale`; bits 3–4, modulo 3, pick the SRDH build's
-/// kernel axes: split, any, both; bits 5–6 its two-level estimate's levels);
+/// kernel axes: split, any, both; bits 5–6 its two-level estimate's levels,
+/// bit 7 the tops it shapes: those below exponent 1, or every top both ways);
 /// the first `train % (rays + 1)` rays train the SRDH build. `look` sets the
 /// SRDH build's look-ahead: bits 0–2 its candidates minus one, bits 3–7 its
 /// least share of the rays, in 31ths (its largest node is the default, 64).
@@ -291,6 +294,11 @@ impl BakeCase {
             kernel_axes: [KernelAxes::Split, KernelAxes::Any, KernelAxes::Both]
                 [usize::from(self.scale >> 3 & 0b11) % 3],
             two_level_levels: usize::from(self.scale >> 5 & 0b11),
+            two_level_tops: if self.scale & 0x80 != 0 {
+                TwoLevelTops::Both
+            } else {
+                TwoLevelTops::BelowOne
+            },
             look_ahead: LookAhead {
                 candidates: 1 + usize::from(self.look & 0b111),
                 min_ray_share: f64::from(self.look >> 3) / 31.0,

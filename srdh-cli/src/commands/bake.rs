@@ -6,7 +6,9 @@ use srdh_build::atomic::remove_stale_temporaries;
 use srdh_build::bake::{bake_timed, BakeConfig, Method};
 use srdh_build::blob::{check_fits, write_blob};
 use srdh_build::sah::SahConfig;
-use srdh_build::srdh::{CostModel, HitExponents, KernelAxes, KernelSet, LeafRule, LookAhead, SrdhConfig};
+use srdh_build::srdh::{
+    CostModel, HitExponents, KernelAxes, KernelSet, LeafRule, LookAhead, SrdhConfig, TwoLevelTops,
+};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -91,18 +93,32 @@ pub struct BuildArgs {
         value_parser = clap::value_parser!(u32).range(1..=64)
     )]
     pub look_ahead: u32,
-    /// Also shape each SRDH tree top by the two-level estimate: at its nodes
-    /// of the first LEVELS levels, price the eight cheapest candidate splits
-    /// again with each child at its own best split's price, and keep the
-    /// cheapest; the top whose training rays cost least is kept (0: off;
-    /// twice the tops to shape).
+    /// In the SRDH tree tops `--two-level-tops` names, at the nodes of the
+    /// first LEVELS levels, price the eight cheapest candidate splits again
+    /// with each child at its own best split's price, and keep the cheapest
+    /// (0: the paper's one-level estimate everywhere).
     #[arg(
         long,
         value_name = "LEVELS",
-        default_value_t = 0,
+        default_value_t = SrdhConfig::default().two_level_levels as u32,
         value_parser = clap::value_parser!(u32).range(0..=64)
     )]
     pub two_level_estimate: u32,
+    /// Which SRDH tree tops the two-level estimate shapes.
+    #[arg(long, value_enum, default_value_t = TwoLevelTopsArg::BelowOne)]
+    pub two_level_tops: TwoLevelTopsArg,
+}
+
+/// Which SRDH tree tops the two-level estimate shapes.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum TwoLevelTopsArg {
+    /// The tops of hit exponents below 1 (the paper's exponent-1 top keeps
+    /// the paper's estimate, so its build is always a candidate).
+    BelowOne,
+    /// Every top.
+    All,
+    /// Every top twice, with and without: twice the tops to shape.
+    Both,
 }
 
 /// Which axis the SRDH build's direction kernels read.
@@ -171,6 +187,11 @@ impl BuildArgs {
                 ..LookAhead::DEFAULT
             },
             two_level_levels: self.two_level_estimate as usize,
+            two_level_tops: match self.two_level_tops {
+                TwoLevelTopsArg::BelowOne => TwoLevelTops::BelowOne,
+                TwoLevelTopsArg::All => TwoLevelTops::All,
+                TwoLevelTopsArg::Both => TwoLevelTops::Both,
+            },
         })
     }
 }
@@ -264,37 +285,8 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             times.final_s
         ));
         if let Some(choice) = &times.top_kept {
-            let axes = if choice.kept.any_axis {
-                ", direction kernels on any axis"
-            } else if choice.chose_between_axes() {
-                ", direction kernels on the split axis"
-            } else {
-                ""
-            };
-            let estimate = if choice.chose_between_estimates() {
-                format!(", {} estimate", choice.estimate_name())
-            } else {
-                String::new()
-            };
-            let offered_axes = if choice.chose_between_axes() {
-                " × split,any"
-            } else {
-                ""
-            };
-            let offered_estimates = if choice.chose_between_estimates() {
-                " × one,two-level"
-            } else {
-                ""
-            };
-            let comma = if axes.is_empty() && estimate.is_empty() {
-                ""
-            } else {
-                ","
-            };
-            stages.push_str(&format!(
-                " (hit exponent {}{axes}{estimate}{comma} kept of {}{offered_axes}{offered_estimates})",
-                choice.kept.hit_exponent, config.srdh.hit_exponents
-            ));
+            let shaped: Vec<String> = choice.shaped.iter().map(|(v, _)| v.to_string()).collect();
+            stages.push_str(&format!(" (kept {} of {})", choice.kept, shaped.join(", ")));
         }
     }
     println!("{stages}");
