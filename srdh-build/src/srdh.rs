@@ -109,41 +109,46 @@
 //!   sibenik −20.5% over those seven sets, the others as `Split`; but 2%
 //!   loses cornell_box (−18.1%) and 4% sponza (−52.3%, −47.4% at 12×12),
 //!   an optimum too sharp, on these scenes, to trust as a default.
-//! - **Looking deeper at the top** ([`SrdhConfig::two_level_levels`], an
-//!   option, off by default): the one-level estimate prices a child by its
+//! - **Looking deeper at the top** ([`SrdhConfig::two_level_levels`],
+//!   [`TwoLevelTops`]): the one-level estimate prices a child by its
 //!   triangle count, which at the top of the tree, where a child holds a
 //!   large part of the scene, says little about what its rays will pay. On
-//!   conference the build from 16×16 rays misses a tree that costs those
+//!   conference the build from 16×16 rays missed a tree that costs those
 //!   very rays 24.20 tests each against its own 25.86 (the tree another
 //!   training set led to, traced with `srdh trace` on `srdh rays … --res
 //!   16`): the split that leads there ranks third or fourth by the estimate.
-//!   The option prices the eight cheapest candidates at the first levels
-//!   again, each child at its own best split, and shapes a second set of
-//!   tops so; the training rays pick between them as between exponents.
-//!   Applied alone (the option's first form) it lost where the training
-//!   rays are few: armadillo (93 rays) −6.6% → −4.4%, bunny −5.7% → −5.5%,
-//!   sponza −50.3% → −50.0%; but there its tops also cost the training rays
-//!   more (armadillo 33.28 tests per ray against 31.38, bunny 32.69 against
-//!   32.45, sponza 26.44 against 26.22; conference 22.07 against 25.71), so
-//!   the selection keeps the one-level tops there. With three levels, 16×16
-//!   (`srdh bench … --two-level-estimate 3`): srdh-all conference −19.9% →
-//!   −29.6%, sibenik −20.9% → −21.4%, srdh-lr sponza −46.6% → −50.8%, every
-//!   other figure as the default's; perfect information conference −21.0% →
-//!   −30.1%, crytek_sponza −57.0% → −60.5%. Over the seven training sets of
-//!   the stability study: conference −20.3% → −27.0%, crytek_sponza −55.8%
-//!   → −56.8%, sponza −50.8% → −51.5%, bunny −6.1% → −6.5%, sibenik −20.3%
-//!   both (spread 6.3 → 2.7 points), armadillo −4.4% → −3.8% (at 14×14 a
-//!   two-level top wins on the training rays and costs the test rays 4.2
-//!   points), cornell_box the same. Eight candidates, not four: four miss
-//!   conference's split and cornell_box's better tree. A child is priced on
-//!   its parent's grid from the parent's `sah::PairBins`, so a two-level top
-//!   costs what a one-level top does; the price is the second set of tops:
-//!   the SRDH stage took 2.92× the SAH build instead of 2.00× on sibenik
-//!   (82 ms instead of 54), 2.33× instead of 1.60× on bunny, 2.09× instead
-//!   of 1.45× on sponza, 1.81× instead of 1.35× on armadillo, 1.73× instead
-//!   of 1.33× on crytek_sponza, 1.62× instead of 1.22× on conference
-//!   (median of three alternating `srdh bench … --passes 0 --no-perfect`
-//!   runs), past the stage budget, which is why it is not the default.
+//!   The two-level estimate prices the eight cheapest candidates at the
+//!   first three levels again, each child at its own best split. Applied to
+//!   every top it lost where the training rays are few: armadillo (93 rays)
+//!   −6.6% → −4.4%, bunny −5.7% → −5.5%, sponza −50.3% → −50.0%; but there
+//!   its tops also cost the training rays more (armadillo 33.28 tests per
+//!   ray against 31.38, bunny 32.69 against 32.45, sponza 26.44 against
+//!   26.22; conference 22.07 against 25.71), so the training rays should
+//!   choose. Shaping every top both ways ([`TwoLevelTops::Both`]) doubles
+//!   the tops (the SRDH stage 2.92× the SAH build instead of 2.00× on
+//!   sibenik, 2.33× instead of 1.60× on bunny, median of three alternating
+//!   `srdh bench … --passes 0 --no-perfect` runs); the default
+//!   ([`TwoLevelTops::BelowOne`]) shapes the exponent-0.9 top by it and the
+//!   paper's exponent-1 top as the paper does, the same two tops as before.
+//!   Against two one-level tops, 16×16 (`srdh bench`): srdh-all conference
+//!   −19.9% → −29.6% (perfect information −21.0% → −30.1%), crytek_sponza
+//!   −58.1% → −59.0%, sibenik −20.9% → −21.4%, sponza −50.3% → −50.0%, the
+//!   others the same; over the seven training sets of the stability study
+//!   conference −20.3% → −26.8%, sponza −50.8% → −51.7%, crytek_sponza
+//!   −55.8% → −56.4% (spread 5.7 → 10.8 points: −48.1% at 12×12), sibenik
+//!   −20.3% → −19.8% (spread 6.3 → 3.6), armadillo −4.4% → −4.0%, bunny
+//!   −6.1% → −6.0%, cornell_box the same; with every top both ways
+//!   conference −27.0%, crytek_sponza −56.8%, sponza −51.5%, sibenik
+//!   −20.3%, bunny −6.5%, armadillo −3.8%. Eight candidates, not four: four
+//!   miss conference's split and cornell_box's better tree. A child is
+//!   priced on its parent's grid, its bins summed from the parent's
+//!   `sah::PairBins` (made in the one pass a node's bins take), so a
+//!   two-level top costs about what a one-level top does: the SRDH stage
+//!   against two one-level tops, median of five alternating runs,
+//!   conference 1.24× → 1.26×, crytek_sponza 1.31× → 1.34×, armadillo 1.35×
+//!   both, bunny 1.84× → 1.86×, sibenik 1.82× → 1.87×, sponza 1.54× →
+//!   1.69×. Where the look-ahead applies it counts exactly, and the
+//!   estimate steps aside.
 //!
 //! Pricing all `bins − 1` splits × kernels on an axis takes one pass over the
 //! node's rays plus `O(bins)`: each ray's contribution is a step function of
