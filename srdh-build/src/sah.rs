@@ -288,11 +288,16 @@ impl Bins {
     }
 
     fn merge(mut self, other: Bins) -> Bins {
-        for (a, b) in self.bins.iter_mut().zip(&other.bins) {
-            a.bounds = a.bounds.union(b.bounds);
-            a.count += b.count;
-        }
+        merge_bins(&mut self.bins, &other.bins);
         self
+    }
+}
+
+/// Add each bin of `from` to the bin at its place in `into`.
+fn merge_bins(into: &mut [Bin], from: &[Bin]) {
+    for (a, b) in into.iter_mut().zip(from) {
+        a.bounds = a.bounds.union(b.bounds);
+        a.count += b.count;
     }
 }
 
@@ -360,10 +365,7 @@ impl PairBins {
     }
 
     fn merge(mut self, other: PairBins) -> PairBins {
-        for (a, b) in self.cells.iter_mut().zip(&other.cells) {
-            a.bounds = a.bounds.union(b.bounds);
-            a.count += b.count;
-        }
+        merge_bins(&mut self.cells, &other.cells);
         self
     }
 

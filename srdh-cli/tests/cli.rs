@@ -536,58 +536,28 @@ fn every_method_bakes_and_traces_the_brute_force_answers() {
 }
 
 #[test]
-fn both_kernel_axes_bake_the_brute_force_answers_and_say_which_they_kept() {
+fn second_sets_of_tops_bake_the_brute_force_answers_and_say_what_was_shaped() {
     let f = Fixture::new();
     let scene = f.path("scene.toml");
     let rays = f.path("eval.rays");
     ok(args!["rays", scene, "--res", "24", "-o", rays]);
     let expected = brute_force(&scene, &rays);
-    let blob = f.path("both.srdh");
-    let out = ok(args![
-        "bake",
-        scene,
-        "-o",
-        blob,
-        "--kernel-axes",
-        "both",
-        "--train-res",
-        "8"
-    ]);
     // The lights sit above the scene, so its shadow rays head several ways:
-    // a top was shaped for each kernel axis mode.
-    assert!(
-        out.contains(" of 0.9 two-level, 0.9 any-axis two-level, 1, 1 any-axis)"),
-        "{out}"
-    );
-    assert!(out.contains("(kept "), "{out}");
-    let occ = f.path("both.occ");
-    ok(args!["trace", blob, rays, "-o", occ]);
-    assert_eq!(std::fs::read(&occ).unwrap(), expected);
-}
-
-#[test]
-fn two_level_tops_bake_the_brute_force_answers_and_say_which_was_kept() {
-    let f = Fixture::new();
-    let scene = f.path("scene.toml");
-    let rays = f.path("eval.rays");
-    ok(args!["rays", scene, "--res", "24", "-o", rays]);
-    let expected = brute_force(&scene, &rays);
-    let blob = f.path("two.srdh");
-    let out = ok(args![
-        "bake",
-        scene,
-        "-o",
-        blob,
-        "--two-level-tops",
-        "both",
-        "--train-res",
-        "8"
-    ]);
-    assert!(out.contains(" of 0.9, 0.9 two-level, 1, 1 two-level)"), "{out}");
-    assert!(out.contains("(kept "), "{out}");
-    let occ = f.path("two.occ");
-    ok(args!["trace", blob, rays, "-o", occ]);
-    assert_eq!(std::fs::read(&occ).unwrap(), expected);
+    // `--kernel-axes both` shapes a top for each axis mode.
+    for (flag, shaped) in [
+        (
+            "--kernel-axes",
+            " of 0.9 two-level, 0.9 any-axis two-level, 1, 1 any-axis)",
+        ),
+        ("--two-level-tops", " of 0.9, 0.9 two-level, 1, 1 two-level)"),
+    ] {
+        let blob = f.path("both.srdh");
+        let out = ok(args!["bake", scene, "-o", blob, flag, "both", "--train-res", "8"]);
+        assert!(out.contains("(kept ") && out.contains(shaped), "{flag}: {out}");
+        let occ = f.path("both.occ");
+        ok(args!["trace", blob, rays, "-o", occ]);
+        assert_eq!(std::fs::read(&occ).unwrap(), expected, "{flag}");
+    }
 }
 
 #[test]
