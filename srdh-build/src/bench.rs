@@ -36,7 +36,8 @@ pub struct BenchConfig {
     pub kernel_passes: usize,
     /// Timed passes per method (median reported); 0 skips timing.
     pub timed_passes: usize,
-    /// Also build `srdh-perfect` (trained on the test rays) and `oracle-sah`.
+    /// Also build `srdh-perfect` and `ordered-perfect` (trained on the test
+    /// rays) and `oracle-sah`.
     pub perfect: bool,
 }
 
@@ -340,10 +341,8 @@ pub fn run_bench(
     });
     if config.perfect {
         progress.stage("SRDH build on the test rays (perfect information)");
-        let (perfect, perfect_s) = timed(|| {
-            let test_hits = AllHits::trace(&sah, &test_rays);
-            srdh(&test_rays, &test_hits, KernelSet::All)
-        });
+        let (test_hits, test_hits_s) = timed(|| AllHits::trace(&sah, &test_rays));
+        let (perfect, perfect_s) = timed(|| srdh(&test_rays, &test_hits, KernelSet::All));
         let (perfect, choice) = perfect?;
         kept.srdh_perfect = Some(choice.kept.hit_exponent);
         kept_axes.srdh_perfect = Some(choice.kernel_axes_name());
@@ -351,7 +350,15 @@ pub fn run_bench(
         candidates.push(Candidate {
             name: "srdh-perfect",
             bvh: perfect,
-            build_s: sah_s + perfect_s,
+            build_s: sah_s + test_hits_s + perfect_s,
+        });
+        progress.stage("kernel choice on the test rays (perfect information)");
+        let (ordered_perfect, ordered_perfect_s) =
+            timed(|| crate::bake::ordered(&sah, &test_rays, &test_hits, &bake(KernelSet::All)));
+        candidates.push(Candidate {
+            name: "ordered-perfect",
+            bvh: ordered_perfect,
+            build_s: sah_s + test_hits_s + ordered_perfect_s,
         });
     }
 

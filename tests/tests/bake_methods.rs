@@ -64,6 +64,7 @@ fn bench_report_has_the_documented_schema() {
             "srdh-lr",
             "srdh-all",
             "srdh-perfect",
+            "ordered-perfect",
             "oracle-sah"
         ]
     );
@@ -105,7 +106,14 @@ fn bench_report_has_the_documented_schema() {
     // Every method answered every test ray alike (run_bench checks), and the
     // oracle bounds every kernel assignment of the SAH tree from below.
     let nodes = |name: &str| report.method(name).unwrap().nodes_per_ray;
-    for fixed in ["sah-left", "sah-right", "sah-ftb", "sah-btf", "ordered"] {
+    for fixed in [
+        "sah-left",
+        "sah-right",
+        "sah-ftb",
+        "sah-btf",
+        "ordered",
+        "ordered-perfect",
+    ] {
         assert!(nodes("oracle-sah") <= nodes(fixed), "oracle above {fixed}");
     }
 }

@@ -27,7 +27,7 @@ pub struct Args {
     /// Timed passes per method (median reported).
     #[arg(long, default_value_t = 5)]
     passes: usize,
-    /// Skip `srdh-perfect` and `oracle-sah` (the slow bounds).
+    /// Skip `srdh-perfect`, `ordered-perfect` and `oracle-sah` (the slow bounds).
     #[arg(long)]
     no_perfect: bool,
     /// Rounds of bottom-up kernel re-choice after each build.
