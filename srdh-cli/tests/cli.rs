@@ -701,13 +701,13 @@ fn bench_writes_its_json_report_and_chart() {
     ]);
     assert!(out.contains("srdh-all"), "{out}");
     let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
-    assert_eq!(report["methods"].as_array().unwrap().len(), 10);
+    assert_eq!(report["methods"].as_array().unwrap().len(), 11);
     let svg = std::fs::read_to_string(&chart).unwrap();
     assert!(
         svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"),
         "not an SVG document"
     );
-    for method in ["sah-left", "ordered", "srdh-all", "oracle-sah"] {
+    for method in ["sah-left", "ordered", "srdh-all", "ordered-perfect", "oracle-sah"] {
         assert!(svg.contains(method), "the chart does not name {method}");
     }
 }

@@ -62,7 +62,7 @@ pub fn write_chart(report: &BenchReport, path: &Path) -> anyhow::Result<()> {
         chart.draw_series(blobs.iter().map(|m| {
             let color = if m.name.starts_with("srdh") {
                 RED
-            } else if m.name == "ordered" {
+            } else if m.name.starts_with("ordered") {
                 BLUE
             } else {
                 BLACK
