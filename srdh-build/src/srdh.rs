@@ -33,8 +33,9 @@
 //!   demo (up to −30.6%) but lose crytek_sponza (−50.6% at 0.5) and
 //!   armadillo (−1.6%).
 //! - **Which `p`, per scene:** the build shapes one tree top per exponent of
-//!   [`SrdhConfig::hit_exponents`] (0.9 and the paper's 1 by default) and
-//!   keeps the one whose training rays cost least, counted exactly (see
+//!   [`SrdhConfig::hit_exponents`] (0.9 and the paper's 1 by default; each
+//!   also per kernel-axes mode and estimate, below) and keeps the one whose
+//!   training rays cost least, counted exactly (see
 //!   [`build_srdh_reported`]). The training cost of a finished tree ranks
 //!   test costs well (measured before the look-ahead): of the 44 (scene,
 //!   training set) pairs on the shared scenes (7 scenes × 12–20 pixels
@@ -86,7 +87,7 @@
 //!   the bottom-up kernel choice that follows
 //!   ([`crate::kernels::choose_kernels`]) may move them to any axis. `Any`
 //!   prices them on every axis the node's rays head both ways on, each split
-//!   on its cheapest; `Both` shapes a top each way (per hit exponent) and
+//!   on its cheapest; `Both` shapes each top both ways and
 //!   keeps the cheaper for the training rays. srdh-all's mean over the seven
 //!   training sets of the stability study (12×12 to 20×20, `srdh bench …
 //!   --kernel-axes`), `Both` against `Split`: sponza −50.8% → −53.4% (spread
@@ -230,8 +231,9 @@ pub struct SrdhConfig {
     /// With [`CostModel::Gated`], a ray that crosses a candidate child's box
     /// and hits one of its `n` triangles pays `n^p` (0 < p ≤ 1) instead of
     /// `n`: it stops at its hit. 1 is the paper's price. The build shapes
-    /// one tree top per exponent and keeps the one whose training rays cost
-    /// least.
+    /// a tree top per exponent (and per kernel-axes mode and estimate, see
+    /// [`KernelAxes`] and [`TwoLevelTops`]) and keeps the one whose training
+    /// rays cost least.
     pub hit_exponents: HitExponents,
     /// Which axis the build's front-to-back and back-to-front kernels read.
     pub kernel_axes: KernelAxes,
@@ -383,8 +385,8 @@ pub enum KernelAxes {
     /// direction sign orders the node's rays cheapest (the split's among
     /// equals). A richer model, which a small ray set can overfit.
     Any,
-    /// Both: a tree top for each, per hit exponent, and the one whose
-    /// training rays cost least is kept.
+    /// Both: each top shaped both ways, and the one whose training rays cost
+    /// least kept.
     Both,
 }
 
@@ -582,9 +584,10 @@ impl TopChoice {
     }
 }
 
-/// [`build_srdh`], also saying which hit price it kept.
+/// [`build_srdh`], also saying which tree top it kept.
 ///
-/// For each exponent the rays shape a tree *top*: every node some training
+/// For each [`TopVariant`] (hit exponent × kernel-axes mode × estimate, as
+/// the configuration asks) the rays shape a tree *top*: every node some training
 /// ray visits, with the subtrees no ray visits left as placeholders, whose
 /// cost for the training rays is known without building them (none visits
 /// them). The top whose training rays cost least wins, and only its

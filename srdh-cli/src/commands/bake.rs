@@ -128,8 +128,8 @@ pub enum KernelAxesArg {
     Split,
     /// Any axis, per candidate split the cheapest for the node's rays.
     Any,
-    /// A tree top for each (per hit exponent); the training rays keep the
-    /// cheaper. Twice the tree tops' work where the rays head several ways.
+    /// Each top shaped both ways; the training rays keep the cheaper. Twice
+    /// the tree tops' work where the rays head several ways.
     Both,
 }
 
