@@ -216,6 +216,13 @@ impl Binning {
         })
     }
 
+    /// A binning of `centroids` on each axis, `None` for an axis where they
+    /// all share a coordinate; `None` when none can be binned.
+    pub(crate) fn per_axis(centroids: &Aabb, bins: usize) -> Option<[Option<Binning>; 3]> {
+        let binnings = [0, 1, 2].map(|axis| Binning::new(centroids, axis, bins));
+        binnings.iter().any(Option::is_some).then_some(binnings)
+    }
+
     #[inline]
     pub(crate) fn bin(&self, centroid: Vec3A) -> usize {
         (((centroid[self.axis] - self.origin) * self.scale) as usize).min(self.bins - 1)
@@ -421,10 +428,7 @@ pub(crate) fn best_split(
     centroids: &Aabb,
     config: &SahConfig,
 ) -> Option<Split> {
-    let binnings = [0, 1, 2].map(|axis| Binning::new(centroids, axis, config.bins));
-    if binnings.iter().all(Option::is_none) {
-        return None;
-    }
+    let binnings = Binning::per_axis(centroids, config.bins)?;
     let bins = Bins::of(prims, &binnings);
     let parent_area = bounds.half_area();
     let mut best: Option<Split> = None;
@@ -588,7 +592,7 @@ mod tests {
         for (triangles, bins) in [(&soup, 32), (&flat, 7)] {
             let prims = prepare(triangles, &SahConfig::default()).unwrap();
             let (_, centroids) = bounds_of(&prims);
-            let binnings = [0, 1, 2].map(|axis| Binning::new(&centroids, axis, bins));
+            let binnings = Binning::per_axis(&centroids, bins).unwrap();
             let pairs = PairBins::of(&prims, &binnings);
             let whole = Bins::of(&prims, &binnings);
             let same = |a: &[Bin], b: &[Bin]| {

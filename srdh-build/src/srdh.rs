@@ -949,10 +949,9 @@ fn price_splits(
     (bounds, centroids): (&Aabb, &Aabb),
     keep: usize,
 ) -> Vec<Choice> {
-    let binnings = [0, 1, 2].map(|axis| Binning::new(centroids, axis, ctx.config.sah.bins));
-    if binnings.iter().all(Option::is_none) {
+    let Some(binnings) = Binning::per_axis(centroids, ctx.config.sah.bins) else {
         return Vec::new();
-    }
+    };
     let bins = Bins::of(prims, &binnings);
     let rows = binnings.map(|b| b.map(|b| (b, bins.row(&b))));
     let members = Members {
@@ -1478,10 +1477,7 @@ fn two_level_choice(
     rays: &[u32],
     (bounds, centroids): (&Aabb, &Aabb),
 ) -> Option<Split> {
-    let binnings = [0, 1, 2].map(|axis| Binning::new(centroids, axis, ctx.config.sah.bins));
-    if binnings.iter().all(Option::is_none) {
-        return None;
-    }
+    let binnings = Binning::per_axis(centroids, ctx.config.sah.bins)?;
     let grid = NodeGrid::new(prims, binnings, ctx.config.sah.bins);
     let node_rows = grid.rows(None);
     let node = Members {
@@ -1584,16 +1580,18 @@ impl<'p> NodeGrid<'p> {
             let side = side.map(|(binning, range)| (binning.axis, range));
             return self.binnings.map(|b| b.map(|b| (b, pairs.row(&b, side.clone()))));
         }
-        let members: Vec<Prim> = match &side {
-            Some((binning, range)) => self
-                .prims
-                .iter()
-                .filter(|p| range.contains(&binning.bin(p.centroid())))
-                .copied()
-                .collect(),
-            None => self.prims.to_vec(),
+        let bins = match &side {
+            Some((binning, range)) => {
+                let members: Vec<Prim> = self
+                    .prims
+                    .iter()
+                    .filter(|p| range.contains(&binning.bin(p.centroid())))
+                    .copied()
+                    .collect();
+                Bins::of(&members, &self.binnings)
+            }
+            None => Bins::of(self.prims, &self.binnings),
         };
-        let bins = Bins::of(&members, &self.binnings);
         self.binnings.map(|b| b.map(|b| (b, bins.row(&b).to_vec())))
     }
 }
