@@ -90,6 +90,7 @@ pub fn ordered(sah: &Bvh, rays: &[Ray], hits: &AllHits, config: &BakeConfig) -> 
 /// What [`build_srdh`](crate::srdh::build_srdh) rejects.
 pub fn srdh_stage(
     scene: &Scene,
+    sah: &Bvh,
     rays: &[Ray],
     hits: &AllHits,
     config: &BakeConfig,
@@ -98,7 +99,7 @@ pub fn srdh_stage(
         kernels: config.kernels,
         ..config.srdh
     };
-    let (mut bvh, choice) = build_srdh_reported(&scene.triangles, rays, hits, &srdh)?;
+    let (mut bvh, choice) = build_srdh_reported(&scene.triangles, sah, rays, hits, &srdh)?;
     if config.kernel_passes > 0 {
         choose_kernels(
             &mut bvh,
@@ -164,8 +165,7 @@ pub fn bake_timed(scene: &Scene, config: &BakeConfig) -> Result<(Bvh, BakeTimes)
     let bvh = match config.method {
         Method::Ordered => ordered(&sah, &rays, &hits, config),
         _ => {
-            drop(sah);
-            let (bvh, choice) = srdh_stage(scene, &rays, &hits, config)?;
+            let (bvh, choice) = srdh_stage(scene, &sah, &rays, &hits, config)?;
             times.top_kept = Some(choice);
             bvh
         }

@@ -315,7 +315,7 @@ pub fn run_bench(
     let mut kept = KeptHitExponents::default();
     let mut kept_axes = KeptKernelAxes::default();
     let mut kept_estimates = KeptEstimates::default();
-    let srdh = |rays: &[Ray], hits: &AllHits, set: KernelSet| srdh_stage(scene, rays, hits, &bake(set));
+    let srdh = |rays: &[Ray], hits: &AllHits, set: KernelSet| srdh_stage(scene, &sah, rays, hits, &bake(set));
     progress.stage("SRDH build (lr kernels)");
     let (lr, srdh_lr_s) = timed(|| srdh(&train, &hits, KernelSet::Lr));
     stages.srdh_lr_s = srdh_lr_s;

@@ -5,7 +5,7 @@
 use crate::tree::{Aabb, BuildNode, Bvh};
 use glam::Vec3A;
 use rayon::prelude::*;
-use srdh_core::{Axis, Kernel, TreeError, Triangle, MAX_DEPTH, MAX_LEAF_TRIANGLES, MAX_TRIANGLES};
+use srdh_core::{Axis, Kernel, Node, TreeError, Triangle, MAX_DEPTH, MAX_LEAF_TRIANGLES, MAX_TRIANGLES};
 use std::ops::RangeInclusive;
 
 /// Most bins per axis a build may use.
@@ -87,6 +87,10 @@ pub enum BuildError {
 pub(crate) struct Prim {
     pub(crate) bounds: Aabb,
     pub(crate) index: u32,
+    /// The triangle's position in an earlier SAH tree over the same
+    /// triangles whose subtrees this build may copy ([`EarlierTree`]); 0
+    /// where there is none.
+    pub(crate) earlier_position: u32,
 }
 
 impl Prim {
@@ -148,6 +152,7 @@ pub(crate) fn prepare(triangles: &[Triangle], config: &SahConfig) -> Result<Vec<
         .map(|(i, t)| Prim {
             bounds: Aabb::of_triangle(t),
             index: i as u32,
+            earlier_position: 0,
         })
         .collect())
 }
@@ -172,7 +177,7 @@ pub(crate) fn levels_needed(n: usize, max_leaf: u32) -> usize {
 /// Non-finite input, too many triangles, or parameters out of range.
 pub fn build_sah(triangles: &[Triangle], config: &SahConfig) -> Result<Bvh, BuildError> {
     let mut prims = prepare(triangles, config)?;
-    let root = (!prims.is_empty()).then(|| build_node(&mut prims, 0, 1, config));
+    let root = (!prims.is_empty()).then(|| build_node(&mut prims, 0, 1, config, None));
     let order = prims.iter().map(|p| p.index).collect();
     Ok(Bvh::from_build_tree(root.as_ref(), triangles, order)?)
 }
@@ -507,7 +512,20 @@ pub(crate) fn median_split(prims: &mut [Prim], centroids: &Aabb) -> (usize, Axis
     (mid, Axis::from_index(axis).unwrap_or(Axis::X))
 }
 
-pub(crate) fn build_node(prims: &mut [Prim], start: u32, level: usize, config: &SahConfig) -> BuildNode {
+/// The SAH subtree over `prims` (positions `start..`) at `level`. With an
+/// `earlier` tree, a node whose triangles are exactly those of one of its
+/// subtrees takes a copy of that subtree: the same build of the same
+/// triangles, without redoing it.
+pub(crate) fn build_node(
+    prims: &mut [Prim],
+    start: u32,
+    level: usize,
+    config: &SahConfig,
+    earlier: Option<&EarlierTree<'_>>,
+) -> BuildNode {
+    if let Some(copy) = earlier.and_then(|tree| tree.copy_for(prims, start, level, config)) {
+        return copy;
+    }
     let (bounds, centroids) = bounds_of(prims);
     let n = prims.len();
     let leaf = BuildNode::Leaf {
@@ -544,13 +562,13 @@ pub(crate) fn build_node(prims: &mut [Prim], start: u32, level: usize, config: &
     let right_start = start + mid as u32;
     let (l, r) = if n > PARALLEL_THRESHOLD {
         rayon::join(
-            || build_node(left, start, level + 1, config),
-            || build_node(right, right_start, level + 1, config),
+            || build_node(left, start, level + 1, config, earlier),
+            || build_node(right, right_start, level + 1, config, earlier),
         )
     } else {
         (
-            build_node(left, start, level + 1, config),
-            build_node(right, right_start, level + 1, config),
+            build_node(left, start, level + 1, config, earlier),
+            build_node(right, right_start, level + 1, config, earlier),
         )
     };
     BuildNode::Inner {
@@ -558,6 +576,152 @@ pub(crate) fn build_node(prims: &mut [Prim], start: u32, level: usize, config: &
         axis,
         kernel: config.kernel,
         children: Box::new([l, r]),
+    }
+}
+
+/// A finished SAH tree whose subtrees a later SAH build over some of the
+/// same triangles copies (see [`build_node`]): the SRDH build's subtrees no
+/// training ray reaches often hold exactly the triangles of a stage-1
+/// subtree, and the binned SAH build of a set of triangles depends only on
+/// the set (bins are unions and counts), so the copy is the tree the build
+/// would make, up to the order of triangles within a leaf.
+pub(crate) struct EarlierTree<'t> {
+    nodes: &'t [Node],
+    /// Per node: the positions `lo..hi` of its triangles in the tree's
+    /// order, its height (a leaf 1) and its largest leaf.
+    spans: Vec<Span>,
+}
+
+#[derive(Clone, Copy, Default)]
+struct Span {
+    lo: u32,
+    hi: u32,
+    height: u32,
+    largest_leaf: u32,
+}
+
+impl<'t> EarlierTree<'t> {
+    /// `tree`'s subtrees, for builds over `prims`, whose
+    /// [`Prim::earlier_position`]s this sets; `None` when `tree` is not over
+    /// as many triangles as `prims` (then it cannot be of the same input).
+    pub(crate) fn new(tree: &'t Bvh, prims: &mut [Prim]) -> Option<EarlierTree<'t>> {
+        let order = tree.source_index();
+        if order.len() != prims.len() {
+            return None;
+        }
+        let mut position = vec![0u32; order.len()];
+        for (pos, &triangle) in order.iter().enumerate() {
+            *position.get_mut(triangle as usize)? = pos as u32;
+        }
+        for p in prims.iter_mut() {
+            p.earlier_position = *position.get(p.index as usize)?;
+        }
+        let nodes = tree.nodes();
+        let mut spans = vec![Span::default(); nodes.len()];
+        // Children come after their parent, so a reverse sweep sees them first.
+        for i in (0..nodes.len()).rev() {
+            let node = &nodes[i];
+            spans[i] = if node.is_leaf() {
+                Span {
+                    lo: node.index,
+                    hi: node.index + node.triangle_count(),
+                    height: 1,
+                    largest_leaf: node.triangle_count(),
+                }
+            } else {
+                let (l, r) = (spans[node.index as usize], spans[node.index as usize + 1]);
+                Span {
+                    lo: l.lo,
+                    hi: r.hi,
+                    height: 1 + l.height.max(r.height),
+                    largest_leaf: l.largest_leaf.max(r.largest_leaf),
+                }
+            };
+        }
+        Some(EarlierTree { nodes, spans })
+    }
+
+    /// The node whose triangles are exactly positions `lo..hi`, if any.
+    fn find(&self, lo: u32, hi: u32) -> Option<usize> {
+        let mut i = 0;
+        loop {
+            let span = self.spans.get(i)?;
+            if (span.lo, span.hi) == (lo, hi) {
+                return Some(i);
+            }
+            let node = &self.nodes[i];
+            if node.is_leaf() {
+                return None;
+            }
+            let left = node.index as usize;
+            i = if hi <= self.spans[left].hi { left } else { left + 1 };
+            if !(self.spans[i].lo <= lo && hi <= self.spans[i].hi) {
+                return None;
+            }
+        }
+    }
+
+    /// A copy of the subtree holding exactly `prims`' triangles, placed at
+    /// positions `start..` and `level` (with `prims` put in its order),
+    /// where there is one that `config`'s depth and leaf limits allow.
+    fn copy_for(
+        &self,
+        prims: &mut [Prim],
+        start: u32,
+        level: usize,
+        config: &SahConfig,
+    ) -> Option<BuildNode> {
+        let (lo, hi) = prims.iter().fold((u32::MAX, 0), |(lo, hi), p| {
+            (lo.min(p.earlier_position), hi.max(p.earlier_position))
+        });
+        // Positions are distinct, so as many as the range is wide fill it.
+        if prims.is_empty() || (hi - lo) as usize + 1 != prims.len() {
+            return None;
+        }
+        let found = self.find(lo, hi + 1)?;
+        let span = self.spans[found];
+        if level - 1 + span.height as usize > config.max_depth || span.largest_leaf > config.max_leaf_size {
+            return None;
+        }
+        let mut ordered = prims.to_vec();
+        for p in prims.iter() {
+            ordered[(p.earlier_position - lo) as usize] = *p;
+        }
+        prims.copy_from_slice(&ordered);
+        self.copy(found, prims, (start, lo), config.kernel)
+    }
+
+    /// Node `i` and its subtree, over `prims` (in its order, from position
+    /// `lo` of the earlier tree, placed at `start`); `None` where a leaf's box
+    /// is not exactly its triangles' (an earlier tree over other triangles).
+    fn copy(&self, i: usize, prims: &[Prim], (start, lo): (u32, u32), kernel: Kernel) -> Option<BuildNode> {
+        let node = &self.nodes[i];
+        let bounds = Aabb {
+            min: Vec3A::from_array(node.min),
+            max: Vec3A::from_array(node.max),
+        };
+        if node.is_leaf() {
+            let first = (node.index - lo) as usize;
+            let own = prims
+                .get(first..first + node.triangle_count() as usize)?
+                .iter()
+                .fold(Aabb::EMPTY, |b, p| b.union(p.bounds));
+            return (own.min == bounds.min && own.max == bounds.max).then_some(BuildNode::Leaf {
+                bounds,
+                start: start + first as u32,
+                count: node.triangle_count(),
+            });
+        }
+        let left = node.index as usize;
+        Some(BuildNode::Inner {
+            bounds,
+            axis: node.axis().unwrap_or(Axis::X),
+            kernel,
+            children: Box::new([
+                self.copy(left, prims, (start, lo), kernel)?,
+                self.copy(left + 1, prims, (start, lo), kernel)?,
+            ]),
+        })
     }
 }
 
@@ -574,6 +738,87 @@ mod tests {
                 Triangle::new([x, y, z], [x + 1.0, y, z], [x, y + 1.0, z + 0.5])
             })
             .collect()
+    }
+
+    /// A node's box, its axis (`None` for a leaf) and a leaf's triangles, sorted.
+    type NodeShape = ([f32; 3], [f32; 3], Option<Axis>, Vec<u32>);
+
+    /// Each node of `bvh` (box, leaf or inner, axis) and each leaf's
+    /// triangles as a set: the tree up to the order within leaves.
+    fn shape(bvh: &Bvh) -> Vec<NodeShape> {
+        bvh.nodes()
+            .iter()
+            .map(|n| {
+                let mut tris = Vec::new();
+                if n.is_leaf() {
+                    tris = bvh.source_index()[n.index as usize..(n.index + n.triangle_count()) as usize]
+                        .to_vec();
+                    tris.sort_unstable();
+                }
+                (n.min, n.max, (!n.is_leaf()).then(|| n.axis()).flatten(), tris)
+            })
+            .collect()
+    }
+
+    /// The SAH tree over the triangles `keep` selects, built from scratch
+    /// and with `earlier`'s subtrees to copy.
+    fn subset_trees(triangles: &[Triangle], earlier: &Bvh, keep: impl Fn(&Triangle) -> bool) -> [Bvh; 2] {
+        let config = SahConfig::default();
+        let built = |copying: bool| {
+            let mut prims = prepare(triangles, &config).unwrap();
+            let tree = copying.then(|| EarlierTree::new(earlier, &mut prims)).flatten();
+            assert_eq!(
+                tree.is_some(),
+                copying,
+                "the earlier tree is over as many triangles"
+            );
+            let mut subset: Vec<Prim> = prims
+                .into_iter()
+                .filter(|p| keep(&triangles[p.index as usize]))
+                .collect();
+            let root = build_node(&mut subset, 0, 1, &config, tree.as_ref());
+            let order = subset.iter().map(|p| p.index).collect();
+            Bvh::from_build_tree(Some(&root), triangles, order).unwrap()
+        };
+        [built(false), built(true)]
+    }
+
+    /// Copying an earlier SAH tree's subtrees gives the tree the build makes
+    /// itself, up to the order within leaves: over all its triangles the
+    /// earlier tree itself, over a part of them (cut by a plane no SAH split
+    /// uses, as an SRDH top's splits cut) the same tree as from scratch; and
+    /// an earlier tree over other triangles changes nothing.
+    #[test]
+    fn copied_subtrees_are_the_subtrees_the_build_makes() {
+        let (soup, _) = crate::kernels::tests::scene(4, 5_000, 0);
+        let sah = build_sah(&soup, &SahConfig::default()).unwrap();
+        let [own, copied] = subset_trees(&soup, &sah, |_| true);
+        assert_eq!(copied.nodes(), sah.nodes(), "a copy of the whole tree");
+        assert_eq!(copied.source_index(), sah.source_index());
+        assert_eq!(shape(&own), shape(&sah));
+        let cut = |t: &Triangle| t.v[0][0] + 0.3 * t.v[0][1] < 6.1;
+        let [own, copied] = subset_trees(&soup, &sah, cut);
+        assert_eq!(shape(&copied), shape(&own));
+        assert_ne!(
+            copied.source_index(),
+            own.source_index(),
+            "the cut part was copied, in the earlier order"
+        );
+        let moved: Vec<Triangle> = soup
+            .iter()
+            .map(|t| {
+                let shift = |v: [f32; 3]| [v[0] + 0.25, v[1], v[2]];
+                Triangle::new(shift(t.v[0]), shift(t.v[1]), shift(t.v[2]))
+            })
+            .collect();
+        let foreign = build_sah(&moved, &SahConfig::default()).unwrap();
+        let [own, copied] = subset_trees(&soup, &foreign, cut);
+        assert_eq!(shape(&copied), shape(&own));
+        assert_eq!(
+            copied.nodes(),
+            own.nodes(),
+            "nothing copied from a tree of other triangles"
+        );
     }
 
     /// A child's rows from the node's pair bins are exactly what binning the

@@ -157,8 +157,8 @@
 
 use crate::allhits::AllHits;
 use crate::sah::{
-    self, bounds_of, levels_needed, median_split, partition, Bin, Binning, Bins, BuildError, PairBins, Prim,
-    SahConfig, PARALLEL_THRESHOLD,
+    self, bounds_of, levels_needed, median_split, partition, Bin, Binning, Bins, BuildError, EarlierTree,
+    PairBins, Prim, SahConfig, PARALLEL_THRESHOLD,
 };
 use crate::tree::{doubled_area, leaf_order, Aabb, BuildNode, Bvh};
 use glam::Vec3A;
@@ -477,7 +477,22 @@ impl Context<'_> {
 }
 
 /// Build an SRDH tree over `triangles` for the representative `rays`, whose
-/// every hit `hits` records (stage 2, [`AllHits::trace`]).
+/// every hit `hits` records (stage 2, [`AllHits::trace`]) in `sah_tree`, the
+/// stage-1 SAH tree of `triangles` built with `config.sah`.
+///
+/// A subtree no training ray reaches is an SAH build of its triangles;
+/// where one of its nodes holds exactly the triangles of a `sah_tree`
+/// subtree, that subtree is copied instead of built again (the same tree up
+/// to the order within leaves: the binned SAH build of a set of triangles
+/// depends only on the set). On the shared scenes the copies hold 80–98% of
+/// the triangles, mostly in small subtrees near the leaves, where a build
+/// spends most per triangle; the SRDH stage took 35% less time on conference,
+/// 3–8% less on sponza, crytek_sponza and armadillo, about the same on bunny
+/// and sibenik (`srdh bake`, seven alternating runs). Whatever tree is
+/// passed the result is valid: a subtree is copied only where its leaves'
+/// boxes are exactly those of the triangles they would hold (not from a tree
+/// of other triangles) and it fits `config.sah`'s depth and leaf limits (a
+/// tree built with other bins then lends its own, different subtrees).
 ///
 /// Deterministic on any number of threads.
 ///
@@ -485,11 +500,12 @@ impl Context<'_> {
 /// What [`sah::build_sah`] rejects, and a `hits` that is not of `rays`.
 pub fn build_srdh(
     triangles: &[Triangle],
+    sah_tree: &Bvh,
     rays: &[Ray],
     hits: &AllHits,
     config: &SrdhConfig,
 ) -> Result<Bvh, BuildError> {
-    build_srdh_reported(triangles, rays, hits, config).map(|(bvh, _)| bvh)
+    build_srdh_reported(triangles, sah_tree, rays, hits, config).map(|(bvh, _)| bvh)
 }
 
 /// How one tree top was shaped (see [`build_srdh_reported`]).
@@ -600,6 +616,7 @@ impl TopChoice {
 /// What [`build_srdh`] rejects.
 pub fn build_srdh_reported(
     triangles: &[Triangle],
+    sah_tree: &Bvh,
     rays: &[Ray],
     hits: &AllHits,
     config: &SrdhConfig,
@@ -638,7 +655,8 @@ pub fn build_srdh_reported(
             "hit exponent {bad} must be in (0, 1]"
         )));
     }
-    let prims = sah::prepare(triangles, &config.sah)?;
+    let mut prims = sah::prepare(triangles, &config.sah)?;
+    let earlier = EarlierTree::new(sah_tree, &mut prims);
     let prepared: Vec<PreparedRay> = rays.par_iter().map(PreparedRay::new).collect();
     let exponents = config.hit_exponents.as_slice();
     let axis_modes = config.kernel_axes.modes(config.kernels, &prepared);
@@ -688,7 +706,7 @@ pub fn build_srdh_reported(
     let root = top
         .root
         .take()
-        .map(|root| complete(root, &mut top.prims, top.unreached, config));
+        .map(|root| complete(root, &mut top.prims, top.unreached, config, earlier.as_ref()));
     let order = top.prims.iter().map(|p| p.index).collect();
     Ok((Bvh::from_build_tree(root.as_ref(), triangles, order)?, choice))
 }
@@ -751,13 +769,22 @@ fn build_top(
             training_cost: 0.0,
         };
     }
-    let (bounds, _) = bounds_of(&prims);
+    let geometry = bounds_of(&prims);
+    let bounds = geometry.0;
     let root_rays: Vec<u32> = (0..rays.len() as u32)
         .filter(|&r| crosses(&rays[r as usize], &bounds))
         .collect();
     // Every traceable ray tests the root's box.
     let root_tests = rays.iter().filter(|r| r.is_traceable()).count() as f64;
-    let shaped = build_node(&ctx, &mut prims, 0, 1, root_rays, config.sah.kernel, true);
+    let shaped = build_node(
+        &ctx,
+        &mut prims,
+        (0, geometry),
+        1,
+        root_rays,
+        config.sah.kernel,
+        true,
+    );
     Top {
         root: Some(shaped.node),
         prims,
@@ -773,6 +800,7 @@ fn complete(
     prims: &mut [Prim],
     mut unreached: Vec<Unreached>,
     config: &SrdhConfig,
+    earlier: Option<&EarlierTree<'_>>,
 ) -> BuildNode {
     unreached.sort_by_key(|u| u.start);
     let mut slices = Vec::with_capacity(unreached.len());
@@ -794,7 +822,7 @@ fn complete(
             };
             (
                 u.start,
-                Some(sah::build_node(slice, u.start, u.level, &sah_config)),
+                Some(sah::build_node(slice, u.start, u.level, &sah_config, earlier)),
             )
         })
         .collect();
@@ -1361,20 +1389,20 @@ fn leaf(prims: &[Prim], start: u32, bounds: Aabb) -> BuildNode {
     }
 }
 
-/// Shape the subtree over `prims` (positions `start..`) for `rays`, the
-/// training rays that visit it and cross its box. `look_ahead`: whether
-/// this subtree's nodes may look ahead (not below a node that did).
+/// Shape the subtree over `prims` (positions `start..`, their bounds and
+/// centroid bounds `(bounds, centroids)`) for `rays`, the training rays that
+/// visit it and cross its box. `look_ahead`: whether this subtree's nodes
+/// may look ahead (not below a node that did).
 fn build_node(
     ctx: &Context<'_>,
     prims: &mut [Prim],
-    start: u32,
+    (start, (bounds, centroids)): (u32, (Aabb, Aabb)),
     level: usize,
     rays: Vec<u32>,
     inherited: Kernel,
     look_ahead: bool,
 ) -> Shaped {
     let config = &ctx.config.sah;
-    let (bounds, centroids) = bounds_of(prims);
     let n = prims.len();
     let leaf_of = |cost_inside: f64, prims: &[Prim]| Shaped {
         node: leaf(prims, start, bounds),
@@ -1675,8 +1703,10 @@ fn split(
     let n = prims.len();
     ctx.record_positions(prims, start);
     let (left, right) = prims.split_at_mut(mid);
-    let (left_bounds, _) = bounds_of(left);
-    let (right_bounds, _) = bounds_of(right);
+    // The children's bounds: their boxes for routing, and their own start.
+    let left_geometry = bounds_of(left);
+    let right_geometry = bounds_of(right);
+    let (left_bounds, right_bounds) = (left_geometry.0, right_geometry.0);
     let s = start as usize;
     let ([left_rays, right_rays], box_tests) = route_rays(
         ctx,
@@ -1689,13 +1719,49 @@ fn split(
     let right_start = start + mid as u32;
     let (l, r) = if n > PARALLEL_THRESHOLD {
         rayon::join(
-            || build_node(ctx, left, start, level + 1, left_rays, kernel, look_ahead),
-            || build_node(ctx, right, right_start, level + 1, right_rays, kernel, look_ahead),
+            || {
+                build_node(
+                    ctx,
+                    left,
+                    (start, left_geometry),
+                    level + 1,
+                    left_rays,
+                    kernel,
+                    look_ahead,
+                )
+            },
+            || {
+                build_node(
+                    ctx,
+                    right,
+                    (right_start, right_geometry),
+                    level + 1,
+                    right_rays,
+                    kernel,
+                    look_ahead,
+                )
+            },
         )
     } else {
         (
-            build_node(ctx, left, start, level + 1, left_rays, kernel, look_ahead),
-            build_node(ctx, right, right_start, level + 1, right_rays, kernel, look_ahead),
+            build_node(
+                ctx,
+                left,
+                (start, left_geometry),
+                level + 1,
+                left_rays,
+                kernel,
+                look_ahead,
+            ),
+            build_node(
+                ctx,
+                right,
+                (right_start, right_geometry),
+                level + 1,
+                right_rays,
+                kernel,
+                look_ahead,
+            ),
         )
     };
     let cb = f64::from(config.traversal_cost);
@@ -1740,13 +1806,13 @@ mod tests {
 
     #[test]
     fn each_top_is_priced_by_what_its_rays_pay_and_the_cheapest_is_kept() {
-        let (triangles, rays, _, hits) = traced_scene(3, 3000, 700);
+        let (triangles, rays, sah_tree, hits) = traced_scene(3, 3000, 700);
         let build = |exponents: &[f64]| {
             let config = SrdhConfig {
                 hit_exponents: HitExponents::new(exponents).unwrap(),
                 ..SrdhConfig::default()
             };
-            build_srdh_reported(&triangles, &rays, &hits, &config).unwrap()
+            build_srdh_reported(&triangles, &sah_tree, &rays, &hits, &config).unwrap()
         };
         let exponents = [0.5, 0.9, 1.0];
         let singles: Vec<(Bvh, TopChoice)> = exponents.iter().map(|&e| build(&[e])).collect();
@@ -1781,14 +1847,14 @@ mod tests {
 
     #[test]
     fn both_kernel_axes_keep_the_cheaper_of_two_tops_that_differ() {
-        let (triangles, rays, sah, hits) = traced_scene(5, 2000, 600);
+        let (triangles, rays, sah_tree, hits) = traced_scene(5, 2000, 600);
         let build = |kernel_axes: KernelAxes| {
             let config = SrdhConfig {
                 hit_exponents: HitExponents::new(&[0.9]).unwrap(),
                 kernel_axes,
                 ..SrdhConfig::default()
             };
-            build_srdh_reported(&triangles, &rays, &hits, &config).unwrap()
+            build_srdh_reported(&triangles, &sah_tree, &rays, &hits, &config).unwrap()
         };
         let (split, split_choice) = build(KernelAxes::Split);
         let (any, any_choice) = build(KernelAxes::Any);
@@ -1817,7 +1883,7 @@ mod tests {
             for r in &rays {
                 assert_eq!(
                     srdh_core::occluded(&bvh.view(), r),
-                    srdh_core::occluded(&sah.view(), r),
+                    srdh_core::occluded(&sah_tree.view(), r),
                     "every tree answers alike"
                 );
             }
@@ -1840,14 +1906,14 @@ mod tests {
 
     #[test]
     fn both_estimates_shape_second_tops_and_keep_the_cheapest() {
-        let (triangles, rays, sah, hits) = traced_scene(8, 3000, 600);
+        let (triangles, rays, sah_tree, hits) = traced_scene(8, 3000, 600);
         let build = |two_level_levels: usize| {
             let config = SrdhConfig {
                 two_level_levels,
                 two_level_tops: TwoLevelTops::Both,
                 ..SrdhConfig::default()
             };
-            build_srdh_reported(&triangles, &rays, &hits, &config).unwrap()
+            build_srdh_reported(&triangles, &sah_tree, &rays, &hits, &config).unwrap()
         };
         let (one, one_choice) = build(0);
         let (two, choice) = build(3);
@@ -1874,7 +1940,7 @@ mod tests {
         for r in &rays {
             assert_eq!(
                 srdh_core::occluded(&two.view(), r),
-                srdh_core::occluded(&sah.view(), r)
+                srdh_core::occluded(&sah_tree.view(), r)
             );
         }
     }
@@ -1884,14 +1950,14 @@ mod tests {
     /// alone, and the cheapest kept.
     #[test]
     fn the_paper_top_and_two_level_tops_below_exponent_one_compete() {
-        let (triangles, rays, _, hits) = traced_scene(8, 3000, 600);
+        let (triangles, rays, sah_tree, hits) = traced_scene(8, 3000, 600);
         let build = |exponents: &[f64], two_level_tops: TwoLevelTops| {
             let config = SrdhConfig {
                 hit_exponents: HitExponents::new(exponents).unwrap(),
                 two_level_tops,
                 ..SrdhConfig::default()
             };
-            build_srdh_reported(&triangles, &rays, &hits, &config).unwrap()
+            build_srdh_reported(&triangles, &sah_tree, &rays, &hits, &config).unwrap()
         };
         let (bvh, choice) = build(&[0.5, 0.9, 1.0], TwoLevelTops::BelowOne);
         let shaped: Vec<(f64, bool)> = choice
@@ -1913,14 +1979,14 @@ mod tests {
         for r in &mut rays {
             r.dir = r.dir.map(f32::abs);
         }
-        let sah = crate::sah::build_sah(&triangles, &SahConfig::default()).unwrap();
-        let hits = AllHits::trace(&sah, &rays);
+        let sah_tree = crate::sah::build_sah(&triangles, &SahConfig::default()).unwrap();
+        let hits = AllHits::trace(&sah_tree, &rays);
         let build = |kernel_axes: KernelAxes| {
             let config = SrdhConfig {
                 kernel_axes,
                 ..SrdhConfig::default()
             };
-            build_srdh_reported(&triangles, &rays, &hits, &config).unwrap()
+            build_srdh_reported(&triangles, &sah_tree, &rays, &hits, &config).unwrap()
         };
         let (split, _) = build(KernelAxes::Split);
         for axes in [KernelAxes::Any, KernelAxes::Both] {
@@ -1939,7 +2005,7 @@ mod tests {
     fn looking_ahead_never_costs_the_training_rays_more() {
         let mut lowered = 0;
         for seed in 0..12 {
-            let (triangles, rays, _, hits) = traced_scene(seed, 24 + 4 * seed as usize, 300);
+            let (triangles, rays, sah_tree, hits) = traced_scene(seed, 24 + 4 * seed as usize, 300);
             let cost = |candidates: usize| {
                 // The two-level estimate steps aside where the look-ahead
                 // applies, but not where it does not (one candidate).
@@ -1951,7 +2017,8 @@ mod tests {
                     two_level_levels: 0,
                     ..SrdhConfig::default()
                 };
-                let (bvh, choice) = build_srdh_reported(&triangles, &rays, &hits, &config).unwrap();
+                let (bvh, choice) =
+                    build_srdh_reported(&triangles, &sah_tree, &rays, &hits, &config).unwrap();
                 let best = kept_cost(&choice);
                 assert_eq!(best, traced_cost(&bvh, &rays), "seed {seed}: the kept top's cost");
                 best
@@ -1974,13 +2041,13 @@ mod tests {
 
     #[test]
     fn look_ahead_settings_out_of_range_are_refused() {
-        let (triangles, rays, _, hits) = traced_scene(1, 20, 40);
+        let (triangles, rays, sah_tree, hits) = traced_scene(1, 20, 40);
         let refusal = |look_ahead: LookAhead| {
             let config = SrdhConfig {
                 look_ahead,
                 ..SrdhConfig::default()
             };
-            match build_srdh(&triangles, &rays, &hits, &config) {
+            match build_srdh(&triangles, &sah_tree, &rays, &hits, &config) {
                 Err(BuildError::InvalidConfig(why)) => why,
                 other => panic!("{look_ahead:?} was not refused: {other:?}"),
             }
@@ -1997,6 +2064,7 @@ mod tests {
         for share in [0.0, 1.0] {
             assert!(build_srdh(
                 &triangles,
+                &sah_tree,
                 &rays,
                 &hits,
                 &SrdhConfig {
@@ -2018,12 +2086,13 @@ mod tests {
             traversal_cost: 100.0,
             ..SahConfig::default()
         };
-        let hits = AllHits::trace(&crate::sah::build_sah(&triangles, &sah).unwrap(), &rays);
+        let sah_tree = crate::sah::build_sah(&triangles, &sah).unwrap();
+        let hits = AllHits::trace(&sah_tree, &rays);
         let config = SrdhConfig {
             sah,
             ..SrdhConfig::default()
         };
-        let bvh = build_srdh(&triangles, &rays, &hits, &config).unwrap();
+        let bvh = build_srdh(&triangles, &sah_tree, &rays, &hits, &config).unwrap();
         assert_eq!(bvh.nodes().len(), 1, "one leaf");
         assert_eq!(bvh.source_index(), [3, 1, 2, 0]);
     }

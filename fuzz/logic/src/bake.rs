@@ -368,7 +368,8 @@ fn expect_tree(what: &str, result: Result<Bvh, BuildError>, valid: bool) -> Opti
 }
 
 /// Input: a [`BakeCase`]. The SAH build, the SRDH build (trained on the
-/// first rays, all four kernels), `bake::ordered`, `bake::srdh_stage` and,
+/// first rays, all four kernels, given the SAH tree of the soup mirrored to
+/// copy from), `bake::ordered`, `bake::srdh_stage` and,
 /// with [`flags::FULL_BAKE`], the whole `bake::bake` must succeed exactly when
 /// the parameters are valid; every tree must be a permutation of the soup,
 /// survive the blob writer and validator, and answer every ray exactly as
@@ -397,7 +398,20 @@ pub fn bake(data: &[u8]) {
     }
 
     let srdh_valid = valid && srdh.sah_weight.is_finite() && srdh.sah_weight >= 0.0;
-    if let Some(bvh) = expect_tree("build_srdh", build_srdh(&soup, train, &hits, &srdh), srdh_valid) {
+    // `build_srdh` copies subtrees from the SAH tree it is given; given one
+    // of other triangles (the soup mirrored), it must copy none that is
+    // wrong, and `srdh_stage` below gets the soup's own.
+    let mirror = |v: [f32; 3]| [-v[0], v[1], v[2]];
+    let mirrored: Vec<Triangle> = soup
+        .iter()
+        .map(|t| Triangle::new(mirror(t.v[0]), mirror(t.v[1]), mirror(t.v[2])))
+        .collect();
+    let foreign = build_sah(&mirrored, &srdh.sah).unwrap_or_else(|_| sah.clone());
+    if let Some(bvh) = expect_tree(
+        "build_srdh",
+        build_srdh(&soup, &foreign, train, &hits, &srdh),
+        srdh_valid,
+    ) {
         check_tree(&bvh, &soup, &rays);
     }
     let config = BakeConfig {
@@ -422,7 +436,7 @@ pub fn bake(data: &[u8]) {
     };
     if let Some(bvh) = expect_tree(
         "srdh_stage",
-        bake::srdh_stage(&scene, train, &hits, &config).map(|(bvh, _)| bvh),
+        bake::srdh_stage(&scene, &sah, train, &hits, &config).map(|(bvh, _)| bvh),
         srdh_valid,
     ) {
         check_tree(&bvh, &soup, &rays);

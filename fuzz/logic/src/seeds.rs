@@ -77,7 +77,7 @@ fn blob_seeds() -> Vec<(&'static str, Vec<u8>)> {
         sah: leaf1,
         ..SrdhConfig::default()
     };
-    let srdh = build_srdh(&grid, &rays, &hits, &config).expect("the grid builds");
+    let srdh = build_srdh(&grid, &sah, &rays, &hits, &config).expect("the grid builds");
     // The cube with the root's box shrunk (max.x = 0.5) and the header
     // fix-up on: a valid archive of an invalid tree.
     let mut corrupt = with_control(FIX_HEADER | 0x0f, &cube_mixed);
