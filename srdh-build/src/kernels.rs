@@ -346,42 +346,42 @@ pub fn choose_kernels(
     let prepared: Vec<PreparedRay> = rays.par_iter().map(PreparedRay::new).collect();
     // Kernels change between passes; the tree, and so the hits' positions, do not.
     let index = HitIndex::new(bvh, hits);
+    // The solver's kernels are the tree's, carried from pass to pass.
+    let s = solver(bvh, &prepared, &index, Some(set), costs);
+    let cross = root_rays(bvh, &prepared);
+    let visits = vec![true; cross.len()];
+    let nearer_first = set.kernels().contains(&Kernel::FrontToBack);
+    let nodes = bvh.nodes();
     for _ in 0..passes {
-        let (mut chosen, informed): (Vec<(Kernel, Axis)>, Vec<bool>) = {
-            let s = solver(bvh, &prepared, &index, Some(set), costs);
-            let cross = root_rays(bvh, &prepared);
-            let visits = vec![true; cross.len()];
-            s.solve(0, &cross, &visits);
-            (0..bvh.nodes().len() as u32)
-                .map(|n| {
-                    (
-                        (s.kernel(n), s.axis(n)),
-                        s.informed[n as usize].load(Ordering::Relaxed),
-                    )
-                })
-                .unzip()
-        };
-        let nearer_first = set.kernels().contains(&Kernel::FrontToBack);
-        if nearer_first && !informed[0] {
-            chosen[0].0 = Kernel::FrontToBack;
+        for informed in &s.informed {
+            informed.store(false, Ordering::Relaxed);
+        }
+        s.solve(0, &cross, &visits);
+        let informed = |n: usize| s.informed[n].load(Ordering::Relaxed);
+        let set_kernel = |n: usize, kernel: Kernel| s.kernels[n].store(kernel as u8, Ordering::Relaxed);
+        if nearer_first && !informed(0) {
+            set_kernel(0, Kernel::FrontToBack);
         }
         // Parents precede children, so one forward sweep propagates.
-        for i in 0..bvh.nodes().len() {
-            let node = bvh.nodes()[i];
+        for (i, node) in nodes.iter().enumerate() {
             if !node.is_leaf() {
                 for child in [node.index as usize, node.index as usize + 1] {
-                    if !informed[child] {
-                        chosen[child] = if nearer_first {
-                            (Kernel::FrontToBack, chosen[child].1)
+                    if !informed(child) {
+                        if nearer_first {
+                            set_kernel(child, Kernel::FrontToBack);
                         } else {
-                            chosen[i]
-                        };
+                            set_kernel(child, s.kernel(i as u32));
+                            s.axes[child].store(s.axes[i].load(Ordering::Relaxed), Ordering::Relaxed);
+                        }
                     }
                 }
             }
         }
-        bvh.set_kernels_on(|i, _| chosen[i]);
     }
+    let chosen: Vec<(Kernel, Axis)> = (0..nodes.len() as u32)
+        .map(|n| (s.kernel(n), s.axis(n)))
+        .collect();
+    bvh.set_kernels_on(|i, _| chosen[i]);
 }
 
 /// `C(root, r)` of the cost model for every ray, under the tree's kernels
