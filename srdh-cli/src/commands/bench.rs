@@ -126,13 +126,21 @@ pub fn print_report(report: &BenchReport, train_res: u32) {
         report.train_rays
     );
     let best = report.best_fixed_sah().map_or(f64::NAN, |m| m.cost_per_ray);
+    // As wide as the longest method name (`ordered-perfect`), so columns align.
+    let width = report
+        .methods
+        .iter()
+        .map(|m| m.name.len())
+        .max()
+        .unwrap_or(0)
+        .max("method".len());
     println!(
-        "{:<13} {:>9} {:>9} {:>9} {:>10} {:>8} {:>8} {:>10}",
+        "{:<width$} {:>9} {:>9} {:>9} {:>10} {:>8} {:>8} {:>10}",
         "method", "nodes/ray", "tris/ray", "cost/ray", "vs best", "Mrays/s", "build s", "bytes"
     );
     for m in &report.methods {
         println!(
-            "{:<13} {:>9.2} {:>9.2} {:>9.2} {:>+9.1}% {:>8} {:>8.3} {:>10}",
+            "{:<width$} {:>9.2} {:>9.2} {:>9.2} {:>+9.1}% {:>8} {:>8.3} {:>10}",
             m.name,
             m.nodes_per_ray,
             m.tris_per_ray,
