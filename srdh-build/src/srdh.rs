@@ -52,7 +52,15 @@
 //!   probability proportional to its surface area, is added to every price, so
 //!   a node with few rays leans on the SAH. A node no ray reaches gets a plain
 //!   SAH subtree whose kernels are inherited from the parent (the kernel
-//!   choice afterwards makes them front-to-back with the `all` set).
+//!   choice afterwards makes them front-to-back with the `all` set), copied
+//!   from the stage-1 tree wherever one of its nodes holds exactly a stage-1
+//!   subtree's triangles (see [`build_srdh`]). Restricting the stage-1 tree
+//!   to such a node's triangles instead (each stage-1 node keeps those below
+//!   it, boxes shrunk, single-child nodes removed) would cost no binning but
+//!   builds worse trees: srdh-all bunny −5.7% → −2.0%, armadillo −6.6% →
+//!   −1.7%, sponza −50.0% → −47.9% (16×16); allowed only where the node holds
+//!   at least 90% of the smallest stage-1 subtree around its triangles, it
+//!   changed no cost by more than 0.02 points and saved no measurable time.
 //! - **Leaves:** a node becomes a leaf when it fits (`max_leaf_size`) and the
 //!   leaf's price, the triangle tests its rays would make with its triangles
 //!   sorted most-hit first, is no more than the best split's. Leaf triangles
