@@ -1725,52 +1725,33 @@ fn split(
         kernel,
     );
     let right_start = start + mid as u32;
+    let level = level + 1;
+    let build_left = || {
+        build_node(
+            ctx,
+            left,
+            (start, left_geometry),
+            level,
+            left_rays,
+            kernel,
+            look_ahead,
+        )
+    };
+    let build_right = || {
+        build_node(
+            ctx,
+            right,
+            (right_start, right_geometry),
+            level,
+            right_rays,
+            kernel,
+            look_ahead,
+        )
+    };
     let (l, r) = if n > PARALLEL_THRESHOLD {
-        rayon::join(
-            || {
-                build_node(
-                    ctx,
-                    left,
-                    (start, left_geometry),
-                    level + 1,
-                    left_rays,
-                    kernel,
-                    look_ahead,
-                )
-            },
-            || {
-                build_node(
-                    ctx,
-                    right,
-                    (right_start, right_geometry),
-                    level + 1,
-                    right_rays,
-                    kernel,
-                    look_ahead,
-                )
-            },
-        )
+        rayon::join(build_left, build_right)
     } else {
-        (
-            build_node(
-                ctx,
-                left,
-                (start, left_geometry),
-                level + 1,
-                left_rays,
-                kernel,
-                look_ahead,
-            ),
-            build_node(
-                ctx,
-                right,
-                (right_start, right_geometry),
-                level + 1,
-                right_rays,
-                kernel,
-                look_ahead,
-            ),
-        )
+        (build_left(), build_right())
     };
     let cb = f64::from(config.traversal_cost);
     let cost_inside = cb * (box_tests[0] + box_tests[1]) as f64 + l.cost_inside + r.cost_inside;
