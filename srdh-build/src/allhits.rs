@@ -11,6 +11,8 @@ use srdh_core::{PreparedRay, Ray, MAX_DEPTH};
 pub struct AllHits {
     offsets: Vec<usize>,
     triangles: Vec<u32>,
+    /// Triangles of the traced tree: every id is below it.
+    triangle_count: usize,
 }
 
 impl AllHits {
@@ -42,7 +44,18 @@ impl AllHits {
             }
             triangles.extend_from_slice(&ids);
         }
-        AllHits { offsets, triangles }
+        AllHits {
+            offsets,
+            triangles,
+            triangle_count: bvh.triangles().len(),
+        }
+    }
+
+    /// Triangles of the tree the rays were traced through; every recorded id
+    /// is below it.
+    #[must_use]
+    pub fn triangle_count(&self) -> usize {
+        self.triangle_count
     }
 
     /// The input triangles ray `ray` hits, ascending (empty past the end).

@@ -58,21 +58,17 @@ impl HitIndex {
         let mut positions = Vec::with_capacity(hits.total_hits());
         for r in 0..hits.ray_count() {
             let first = positions.len();
-            positions.extend(hits.hits(r).iter().map(|&t| position_of[t as usize]));
+            // A hit of a triangle this tree does not have (a record of
+            // another scene) names nothing here.
+            positions.extend(
+                hits.hits(r)
+                    .iter()
+                    .filter_map(|&t| position_of.get(t as usize).copied()),
+            );
             positions[first..].sort_unstable();
             offsets.push(positions.len());
         }
-        let nodes = bvh.nodes();
-        let mut range = vec![(0, 0); nodes.len()];
-        // Children come after their parent, so a reverse sweep sees them first.
-        for i in (0..nodes.len()).rev() {
-            let n = &nodes[i];
-            range[i] = if n.is_leaf() {
-                (n.index, n.index + n.triangle_count())
-            } else {
-                (range[n.index as usize].0, range[n.index as usize + 1].1)
-            };
-        }
+        let range = bvh.subtree_ranges();
         HitIndex {
             offsets,
             positions,

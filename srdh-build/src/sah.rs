@@ -2,10 +2,10 @@
 //! bounding volume hierarchies", 2007), parallel on large nodes, with a depth
 //! bound it proves rather than hopes for.
 
-use crate::tree::{Aabb, BuildNode, Bvh};
+use crate::tree::{Aabb, BuildNode, Bvh, BvhError};
 use glam::Vec3A;
 use rayon::prelude::*;
-use srdh_core::{Axis, Kernel, Node, TreeError, Triangle, MAX_DEPTH, MAX_LEAF_TRIANGLES, MAX_TRIANGLES};
+use srdh_core::{Axis, Kernel, Node, Triangle, MAX_DEPTH, MAX_LEAF_TRIANGLES, MAX_TRIANGLES};
 use std::ops::RangeInclusive;
 
 /// Most bins per axis a build may use.
@@ -79,7 +79,7 @@ pub enum BuildError {
     },
     /// The flattened tree broke an invariant (a builder bug).
     #[error("the built tree is invalid: {0}")]
-    Tree(#[from] TreeError),
+    Tree(#[from] BvhError),
 }
 
 /// A triangle's bounds and input position, which the build permutes.
@@ -617,25 +617,22 @@ impl<'t> EarlierTree<'t> {
             p.earlier_position = *position.get(p.index as usize)?;
         }
         let nodes = tree.nodes();
+        let ranges = tree.subtree_ranges();
         let mut spans = vec![Span::default(); nodes.len()];
         // Children come after their parent, so a reverse sweep sees them first.
-        for i in (0..nodes.len()).rev() {
-            let node = &nodes[i];
-            spans[i] = if node.is_leaf() {
-                Span {
-                    lo: node.index,
-                    hi: node.index + node.triangle_count(),
-                    height: 1,
-                    largest_leaf: node.triangle_count(),
-                }
+        for (i, node) in nodes.iter().enumerate().rev() {
+            let (lo, hi) = ranges[i];
+            let (height, largest_leaf) = if node.is_leaf() {
+                (1, node.triangle_count())
             } else {
                 let (l, r) = (spans[node.index as usize], spans[node.index as usize + 1]);
-                Span {
-                    lo: l.lo,
-                    hi: r.hi,
-                    height: 1 + l.height.max(r.height),
-                    largest_leaf: l.largest_leaf.max(r.largest_leaf),
-                }
+                (1 + l.height.max(r.height), l.largest_leaf.max(r.largest_leaf))
+            };
+            spans[i] = Span {
+                lo,
+                hi,
+                height,
+                largest_leaf,
             };
         }
         Some(EarlierTree { nodes, spans })
@@ -777,8 +774,16 @@ mod tests {
                 .filter(|p| keep(&triangles[p.index as usize]))
                 .collect();
             let root = build_node(&mut subset, 0, 1, &config, tree.as_ref());
-            let order = subset.iter().map(|p| p.index).collect();
-            Bvh::from_build_tree(Some(&root), triangles, order).unwrap()
+            // The tree is over the kept triangles, numbered in input order.
+            let kept: Vec<u32> = (0..triangles.len() as u32)
+                .filter(|&i| keep(&triangles[i as usize]))
+                .collect();
+            let input: Vec<Triangle> = kept.iter().map(|&i| triangles[i as usize]).collect();
+            let order = subset
+                .iter()
+                .map(|p| kept.partition_point(|&i| i < p.index) as u32)
+                .collect();
+            Bvh::from_build_tree(Some(&root), &input, order).unwrap()
         };
         [built(false), built(true)]
     }

@@ -505,7 +505,8 @@ impl Context<'_> {
 /// Deterministic on any number of threads.
 ///
 /// # Errors
-/// What [`sah::build_sah`] rejects, and a `hits` that is not of `rays`.
+/// What [`sah::build_sah`] rejects, and a `hits` that is not of `rays` or
+/// was traced through another number of triangles.
 pub fn build_srdh(
     triangles: &[Triangle],
     sah_tree: &Bvh,
@@ -634,6 +635,13 @@ pub fn build_srdh_reported(
             "the all-hits record has {} rays, the ray set {}",
             hits.ray_count(),
             rays.len()
+        )));
+    }
+    if hits.triangle_count() != triangles.len() {
+        return Err(BuildError::InvalidConfig(format!(
+            "the all-hits record was traced through {} triangles, the scene has {}",
+            hits.triangle_count(),
+            triangles.len()
         )));
     }
     if !(config.sah_weight.is_finite() && config.sah_weight >= 0.0) {
@@ -2026,6 +2034,24 @@ mod tests {
             lowered >= 4,
             "look-ahead lowered the training cost {lowered} times"
         );
+    }
+
+    /// Hits traced through another scene's tree are refused, not read.
+    #[test]
+    fn hits_of_another_scene_are_refused() {
+        let (triangles, rays, sah_tree, _) = traced_scene(1, 40, 30);
+        let (others, _) = scene(2, 50, 0);
+        let other_tree = crate::sah::build_sah(&others, &SahConfig::default()).unwrap();
+        let hits = AllHits::trace(&other_tree, &rays);
+        match build_srdh(&triangles, &sah_tree, &rays, &hits, &SrdhConfig::default()) {
+            Err(BuildError::InvalidConfig(why)) => {
+                assert!(
+                    why.contains("traced through 50 triangles, the scene has 40"),
+                    "{why}"
+                );
+            }
+            other => panic!("hits of 50 triangles for a scene of 40 were taken: {other:?}"),
+        }
     }
 
     #[test]

@@ -116,13 +116,76 @@ pub struct Bvh {
     depth: u32,
 }
 
+/// Why arrays do not make a [`Bvh`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum BvhError {
+    /// The node and triangle arrays break a tree invariant.
+    #[error("{0}")]
+    Tree(#[from] TreeError),
+    /// The source index is not as long as the triangle array.
+    #[error("the source index has {entries} entries for {triangles} triangles")]
+    SourceIndexLength {
+        /// Entries of the source index.
+        entries: usize,
+        /// Triangles of the tree.
+        triangles: usize,
+    },
+    /// The source index is not a permutation of `0..triangles`.
+    #[error(
+        "source index entry {position} is {index}: out of range or repeated, not a permutation of 0..{triangles}"
+    )]
+    NotAPermutation {
+        /// The first offending entry.
+        position: usize,
+        /// Its value.
+        index: u32,
+        /// Triangles of the tree.
+        triangles: usize,
+    },
+}
+
+/// Whether `order` holds every index `0..n` exactly once.
+fn check_permutation(order: &[u32], n: usize) -> Result<(), BvhError> {
+    if order.len() != n {
+        return Err(BvhError::SourceIndexLength {
+            entries: order.len(),
+            triangles: n,
+        });
+    }
+    let mut seen = vec![false; n];
+    for (position, &index) in order.iter().enumerate() {
+        match seen.get_mut(index as usize) {
+            Some(slot) if !*slot => *slot = true,
+            _ => {
+                return Err(BvhError::NotAPermutation {
+                    position,
+                    index,
+                    triangles: n,
+                })
+            }
+        }
+    }
+    Ok(())
+}
+
 impl Bvh {
     /// A tree from arrays in the core's layout; `source_index[i]` is the input
-    /// position of `triangles[i]`.
+    /// position of `triangles[i]`, a permutation of `0..triangles.len()`.
     ///
     /// # Errors
     /// The first invariant the arrays break.
-    pub fn new(nodes: Vec<Node>, triangles: Vec<Triangle>, source_index: Vec<u32>) -> Result<Bvh, TreeError> {
+    pub fn new(nodes: Vec<Node>, triangles: Vec<Triangle>, source_index: Vec<u32>) -> Result<Bvh, BvhError> {
+        check_permutation(&source_index, triangles.len())?;
+        Bvh::from_permuted(nodes, triangles, source_index)
+    }
+
+    /// [`Bvh::new`] for a `source_index` already known to be a permutation.
+    fn from_permuted(
+        nodes: Vec<Node>,
+        triangles: Vec<Triangle>,
+        source_index: Vec<u32>,
+    ) -> Result<Bvh, BvhError> {
         let depth = BvhView::new(&nodes, &triangles)?.depth();
         Ok(Bvh {
             nodes,
@@ -137,19 +200,21 @@ impl Bvh {
     ///
     /// # Errors
     /// The first invariant the result breaks (a builder bug, or a tree deeper
-    /// than [`srdh_core::MAX_DEPTH`]).
+    /// than [`srdh_core::MAX_DEPTH`]), or an `order` that is not a
+    /// permutation of `0..input.len()`.
     pub fn from_build_tree(
         root: Option<&BuildNode>,
         input: &[Triangle],
         order: Vec<u32>,
-    ) -> Result<Bvh, TreeError> {
+    ) -> Result<Bvh, BvhError> {
+        check_permutation(&order, input.len())?;
         let mut nodes = Vec::new();
         if let Some(root) = root {
             nodes.push(Node::zeroed());
             flatten(root, 0, &mut nodes);
         }
         let triangles = order.iter().map(|&i| input[i as usize]).collect();
-        Bvh::new(nodes, triangles, order)
+        Bvh::from_permuted(nodes, triangles, order)
     }
 
     /// The validated view that traversal takes.
@@ -179,6 +244,23 @@ impl Bvh {
     #[must_use]
     pub fn source_index(&self) -> &[u32] {
         &self.source_index
+    }
+
+    /// `subtree_ranges()[n]`: the positions `lo..hi` in the triangle array of
+    /// the triangles under node `n` (a subtree's triangles are consecutive in
+    /// leaf order).
+    #[must_use]
+    pub fn subtree_ranges(&self) -> Vec<(u32, u32)> {
+        let mut range = vec![(0, 0); self.nodes.len()];
+        // Children come after their parent, so a reverse sweep sees them first.
+        for (i, n) in self.nodes.iter().enumerate().rev() {
+            range[i] = if n.is_leaf() {
+                (n.index, n.index + n.triangle_count())
+            } else {
+                (range[n.index as usize].0, range[n.index as usize + 1].1)
+            };
+        }
+        range
     }
 
     /// Levels of the tree.
@@ -286,9 +368,45 @@ pub(crate) fn leaf_order((hits_a, area_a): (u32, f32), (hits_b, area_b): (u32, f
 
 #[cfg(test)]
 pub(crate) mod tests {
+    use super::{Bvh, BvhError};
     use crate::allhits::AllHits;
     use crate::sah::{build_sah, SahConfig};
-    use srdh_core::{occluded, BvhView, Ray, Triangle};
+    use srdh_core::{occluded, BvhView, Node, Ray, Triangle};
+
+    /// `Bvh::new` takes a source index only if it names every triangle once.
+    #[test]
+    fn a_source_index_that_is_no_permutation_is_refused() {
+        let t = Triangle::new([0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]);
+        let leaf = Node::leaf([0.0; 3], [1.0, 1.0, 0.0], 0, 2);
+        let new = |order: Vec<u32>| Bvh::new(vec![leaf], vec![t; 2], order).map(|_| ());
+        assert_eq!(new(vec![1, 0]), Ok(()));
+        assert_eq!(
+            new(vec![0]),
+            Err(BvhError::SourceIndexLength {
+                entries: 1,
+                triangles: 2
+            })
+        );
+        for (order, position, index) in [
+            (vec![0, 2], 1, 2),
+            (vec![1, 1], 1, 1),
+            (vec![u32::MAX, 0], 0, u32::MAX),
+        ] {
+            assert_eq!(
+                new(order),
+                Err(BvhError::NotAPermutation {
+                    position,
+                    index,
+                    triangles: 2
+                })
+            );
+        }
+        let err = Bvh::from_build_tree(None, &[t], vec![3]).map(|_| ());
+        assert!(
+            matches!(err, Err(BvhError::NotAPermutation { index: 3, .. })),
+            "{err:?}"
+        );
+    }
 
     /// Four stacked right triangles that fit one leaf, and five rays that hit
     /// only the last (z = 3); the others (legs 1, 3 and 2) no ray meets, so a
