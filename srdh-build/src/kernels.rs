@@ -76,8 +76,13 @@ impl HitIndex {
         }
     }
 
+    /// The positions ray `ray` hits, ascending (none for a ray past the
+    /// record's end: `rays` and `hits` of different lengths).
     fn hits(&self, ray: u32) -> &[u32] {
-        &self.positions[self.offsets[ray as usize]..self.offsets[ray as usize + 1]]
+        match (self.offsets.get(ray as usize), self.offsets.get(ray as usize + 1)) {
+            (Some(&a), Some(&b)) => &self.positions[a..b],
+            _ => &[],
+        }
     }
 
     /// `H(node, ray)`.
@@ -328,6 +333,11 @@ fn root_rays(bvh: &Bvh, rays: &[PreparedRay]) -> Vec<u32> {
 /// −1.0% instead of +0.3%; srdh-all crytek_sponza −54.4% instead of −54.0%,
 /// conference −19.9% instead of −19.6%; no scene worse by more than 0.1
 /// point. With `lr` the node takes its parent's kernel.
+///
+/// `hits` should be of `rays` in a tree over `bvh`'s triangles
+/// ([`AllHits::trace`]); a ray past its end counts as hitting nothing and a
+/// hit of a triangle `bvh` lacks is ignored, so a mismatched record gives
+/// poor kernels, never a panic.
 pub fn choose_kernels(
     bvh: &mut Bvh,
     rays: &[Ray],
@@ -449,6 +459,26 @@ pub(crate) mod tests {
     use super::*;
     use crate::sah::{build_sah, SahConfig};
     use srdh_core::{occluded_counted, Triangle};
+
+    /// A hits record of another tree (more triangles) or of fewer rays gives
+    /// kernels and costs, never a panic.
+    #[test]
+    fn mismatched_hit_records_are_survived() {
+        let (small, _) = scene(1, 30, 0);
+        let (big, rays) = scene(2, 300, 200);
+        let mut tree = build_sah(&small, &SahConfig::default()).unwrap();
+        let other = build_sah(&big, &SahConfig::default()).unwrap();
+        let of_other = AllHits::trace(&other, &rays);
+        assert!(of_other.total_hits() > 0);
+        let fewer = AllHits::trace(&other, &rays[..10]);
+        for hits in [&of_other, &fewer] {
+            choose_kernels(&mut tree, &rays, hits, KernelSet::All, Costs::default(), 2);
+            assert_eq!(
+                model_costs(&tree, &rays, hits, Costs::default()).len(),
+                rays.len()
+            );
+        }
+    }
 
     /// A seeded soup of small triangles and rays through it.
     pub(crate) fn scene(seed: u64, n: usize, rays: usize) -> (Vec<Triangle>, Vec<Ray>) {
