@@ -10,7 +10,7 @@ use srdh_build::rayfile::{encode_rays, read_rays};
 use srdh_build::raygen::shadow_rays;
 use srdh_build::sah::{build_sah, SahConfig};
 use srdh_build::scene::Scene;
-use srdh_core::{occluded_brute_force, BvhView};
+use srdh_core::{occluded_brute_force, BvhView, Kernel};
 use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -450,6 +450,67 @@ fn brute_force(scene: &Path, rays: &Path) -> Vec<u8> {
         .iter()
         .map(|r| u8::from(occluded_brute_force(&scene.triangles, r)))
         .collect()
+}
+
+/// `--sah-kernel` gives every node of a `--method sah` tree one kernel, with
+/// the brute-force answers; the methods that choose kernels refuse it.
+#[test]
+fn an_sah_tree_takes_any_one_kernel() {
+    let f = Fixture::new();
+    let scene = f.path("scene.toml");
+    let rays = f.path("eval.rays");
+    ok(args!["rays", scene, "--res", "16", "-o", rays]);
+    let expected = brute_force(&scene, &rays);
+    for (kernel, counts) in [
+        ("left-first", [1, 0, 0, 0]),
+        ("right-first", [0, 1, 0, 0]),
+        ("front-to-back", [0, 0, 1, 0]),
+        ("back-to-front", [0, 0, 0, 1]),
+    ] {
+        let blob = f.path(&format!("{kernel}.srdh"));
+        ok(args![
+            "bake",
+            scene,
+            "-o",
+            blob,
+            "--method",
+            "sah",
+            "--sah-kernel",
+            kernel
+        ]);
+        let bytes = read_blob(&blob).unwrap();
+        let view = BvhView::from_bytes(&bytes).unwrap();
+        let inner: Vec<_> = view.nodes().iter().filter(|n| !n.is_leaf()).collect();
+        assert!(!inner.is_empty());
+        for (k, &expect) in Kernel::ALL.iter().zip(&counts) {
+            let n = inner.iter().filter(|n| n.kernel() == *k).count();
+            assert_eq!(n, expect * inner.len(), "{kernel}: {k:?}");
+        }
+        let occ = f.path(&format!("{kernel}.occ"));
+        ok(args!["trace", blob, rays, "-o", occ]);
+        assert_eq!(std::fs::read(&occ).unwrap(), expected, "{kernel}");
+    }
+    let x = f.path("x.srdh");
+    for method in ["ordered", "srdh"] {
+        fails(
+            args![
+                "bake",
+                scene,
+                "-o",
+                x,
+                "--method",
+                method,
+                "--sah-kernel",
+                "back-to-front"
+            ],
+            &[
+                "--sah-kernel",
+                "--method sah",
+                &format!("--method {method} chooses"),
+            ],
+        );
+    }
+    assert!(!x.exists());
 }
 
 #[test]

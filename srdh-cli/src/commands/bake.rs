@@ -9,6 +9,7 @@ use srdh_build::sah::SahConfig;
 use srdh_build::srdh::{
     CostModel, HitExponents, KernelAxes, KernelSet, LeafRule, LookAhead, SrdhConfig, TwoLevelTops,
 };
+use srdh_core::Kernel;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -19,12 +20,36 @@ const STALE_TEMPORARY_AGE: Duration = Duration::from_secs(600);
 /// Which tree and kernels to bake.
 #[derive(Clone, Copy, Debug, clap::ValueEnum)]
 pub enum MethodArg {
-    /// Binned SAH tree, every node left-first.
+    /// Binned SAH tree, every node with one kernel (`--sah-kernel`, left-first by default).
     Sah,
     /// SAH tree, each node's kernel chosen from training rays.
     Ordered,
     /// SRDH tree and kernels from training rays (the paper's three stages).
     Srdh,
+}
+
+/// One traversal kernel, for every node of an SAH tree.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum KernelArg {
+    /// The low child (on the split axis) first.
+    LeftFirst,
+    /// The high child first.
+    RightFirst,
+    /// The child nearer the ray's origin first.
+    FrontToBack,
+    /// The child farther from the ray's origin (nearer the light) first.
+    BackToFront,
+}
+
+impl From<KernelArg> for Kernel {
+    fn from(k: KernelArg) -> Kernel {
+        match k {
+            KernelArg::LeftFirst => Kernel::LeftFirst,
+            KernelArg::RightFirst => Kernel::RightFirst,
+            KernelArg::FrontToBack => Kernel::FrontToBack,
+            KernelArg::BackToFront => Kernel::BackToFront,
+        }
+    }
 }
 
 /// A kernel set.
@@ -213,6 +238,10 @@ pub struct Args {
     /// Kernels to choose from (ordered, srdh).
     #[arg(long, value_enum, default_value_t = KernelsArg::All)]
     kernels: KernelsArg,
+    /// The kernel of every node (sah only): the fixed order `srdh bench`
+    /// found fastest for a scene (its `sah-*` rows), e.g. back-to-front.
+    #[arg(long, value_enum)]
+    sah_kernel: Option<KernelArg>,
     #[command(flatten)]
     build: BuildArgs,
 }
@@ -223,7 +252,17 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let scene = args.scene.load()?;
     let load_s = start.elapsed().as_secs_f64();
     if !matches!(args.method, MethodArg::Sah) {
+        if args.sah_kernel.is_some() {
+            anyhow::bail!(
+                "--sah-kernel sets the kernel of a --method sah tree; --method {} chooses each node's kernel from the training rays",
+                if matches!(args.method, MethodArg::Ordered) { "ordered" } else { "srdh" }
+            );
+        }
         super::check_render("--train-res", args.train_res, scene.lights.len())?;
+    }
+    let mut srdh = args.build.srdh_config(args.kernels.into())?;
+    if let Some(kernel) = args.sah_kernel {
+        srdh.sah.kernel = kernel.into();
     }
     let config = BakeConfig {
         method: match args.method {
@@ -233,7 +272,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         },
         train_res: args.train_res,
         kernels: args.kernels.into(),
-        srdh: args.build.srdh_config(args.kernels.into())?,
+        srdh,
         ..BakeConfig::default()
     };
     // Fail now rather than after the build if even the smallest tree with
