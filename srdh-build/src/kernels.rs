@@ -49,10 +49,7 @@ struct HitIndex {
 
 impl HitIndex {
     fn new(bvh: &Bvh, hits: &AllHits) -> HitIndex {
-        let mut position_of = vec![0u32; bvh.source_index().len()];
-        for (pos, &src) in bvh.source_index().iter().enumerate() {
-            position_of[src as usize] = pos as u32;
-        }
+        let position_of = bvh.positions();
         let mut offsets = Vec::with_capacity(hits.ray_count() + 1);
         offsets.push(0);
         let mut positions = Vec::with_capacity(hits.total_hits());

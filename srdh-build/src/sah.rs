@@ -605,14 +605,10 @@ impl<'t> EarlierTree<'t> {
     /// [`Prim::earlier_position`]s this sets; `None` when `tree` is not over
     /// as many triangles as `prims` (then it cannot be of the same input).
     pub(crate) fn new(tree: &'t Bvh, prims: &mut [Prim]) -> Option<EarlierTree<'t>> {
-        let order = tree.source_index();
-        if order.len() != prims.len() {
+        if tree.source_index().len() != prims.len() {
             return None;
         }
-        let mut position = vec![0u32; order.len()];
-        for (pos, &triangle) in order.iter().enumerate() {
-            *position.get_mut(triangle as usize)? = pos as u32;
-        }
+        let position = tree.positions();
         for p in prims.iter_mut() {
             p.earlier_position = *position.get(p.index as usize)?;
         }

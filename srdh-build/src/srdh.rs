@@ -494,9 +494,10 @@ impl Context<'_> {
 /// to the order within leaves: the binned SAH build of a set of triangles
 /// depends only on the set). On the shared scenes the copies hold 80–98% of
 /// the triangles, mostly in small subtrees near the leaves, where a build
-/// spends most per triangle; the SRDH stage took 35% less time on conference,
-/// 3–8% less on sponza, crytek_sponza and armadillo, about the same on bunny
-/// and sibenik (`srdh bake`, seven alternating runs). Whatever tree is
+/// spends most per triangle; the SRDH stage fell from 183 to 116 ms on
+/// conference and by 1–8% on the other five timed scenes (the README's
+/// stage figures: `srdh bench … --passes 0 --no-perfect`, each run
+/// alternated with the build before). Whatever tree is
 /// passed the result is valid: a subtree is copied only where its leaves'
 /// boxes are exactly those of the triangles they would hold (not from a tree
 /// of other triangles) and it fits `config.sah`'s depth and leaf limits (a
@@ -1719,7 +1720,8 @@ fn split(
     let n = prims.len();
     ctx.record_positions(prims, start);
     let (left, right) = prims.split_at_mut(mid);
-    // The children's bounds: their boxes for routing, and their own start.
+    // Each child's bounds and centroid bounds: its box for routing the rays,
+    // and what its own build starts from.
     let left_geometry = bounds_of(left);
     let right_geometry = bounds_of(right);
     let (left_bounds, right_bounds) = (left_geometry.0, right_geometry.0);

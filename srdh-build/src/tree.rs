@@ -246,6 +246,17 @@ impl Bvh {
         &self.source_index
     }
 
+    /// `positions()[t]`: where input triangle `t` sits in [`Bvh::triangles`]
+    /// (the source index inverted; it is a permutation, [`Bvh::new`]).
+    #[must_use]
+    pub fn positions(&self) -> Vec<u32> {
+        let mut position = vec![0u32; self.source_index.len()];
+        for (pos, &triangle) in self.source_index.iter().enumerate() {
+            position[triangle as usize] = pos as u32;
+        }
+        position
+    }
+
     /// `subtree_ranges()[n]`: the positions `lo..hi` in the triangle array of
     /// the triangles under node `n` (a subtree's triangles are consecutive in
     /// leaf order).

@@ -2,6 +2,7 @@
 
 use super::SceneArg;
 use anyhow::Context;
+use clap::ValueEnum as _;
 use srdh_build::atomic::remove_stale_temporaries;
 use srdh_build::bake::{bake_timed, BakeConfig, Method};
 use srdh_build::blob::{check_fits, write_blob};
@@ -248,16 +249,16 @@ pub struct Args {
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
     super::check_output(&args.output)?;
+    if args.sah_kernel.is_some() && !matches!(args.method, MethodArg::Sah) {
+        anyhow::bail!(
+            "--sah-kernel sets the kernel of a --method sah tree; --method {} chooses each node's kernel from the training rays",
+            args.method.to_possible_value().map_or_else(String::new, |v| v.get_name().to_owned())
+        );
+    }
     let start = Instant::now();
     let scene = args.scene.load()?;
     let load_s = start.elapsed().as_secs_f64();
     if !matches!(args.method, MethodArg::Sah) {
-        if args.sah_kernel.is_some() {
-            anyhow::bail!(
-                "--sah-kernel sets the kernel of a --method sah tree; --method {} chooses each node's kernel from the training rays",
-                if matches!(args.method, MethodArg::Ordered) { "ordered" } else { "srdh" }
-            );
-        }
         super::check_render("--train-res", args.train_res, scene.lights.len())?;
     }
     let mut srdh = args.build.srdh_config(args.kernels.into())?;
