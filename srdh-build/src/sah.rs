@@ -676,11 +676,17 @@ impl<'t> EarlierTree<'t> {
         if level - 1 + span.height as usize > config.max_depth || span.largest_leaf > config.max_leaf_size {
             return None;
         }
-        let mut ordered = prims.to_vec();
-        for p in prims.iter() {
-            ordered[(p.earlier_position - lo) as usize] = *p;
+        // Into the earlier tree's order, in place: each swap puts one
+        // primitive where it belongs (positions fill `lo..=hi` exactly).
+        for i in 0..prims.len() {
+            loop {
+                let home = (prims[i].earlier_position - lo) as usize;
+                if home == i {
+                    break;
+                }
+                prims.swap(i, home);
+            }
         }
-        prims.copy_from_slice(&ordered);
         self.copy(found, prims, (start, lo), config.kernel)
     }
 
