@@ -608,13 +608,33 @@ fn second_sets_of_tops_bake_the_brute_force_answers_and_say_what_was_shaped() {
     for (flag, shaped) in [
         (
             "--kernel-axes",
-            " of 0.9 two-level, 0.9 any-axis two-level, 1, 1 any-axis)",
+            ["0.9 two-level", "0.9 any-axis two-level", "1", "1 any-axis"],
         ),
-        ("--two-level-tops", " of 0.9, 0.9 two-level, 1, 1 two-level)"),
+        ("--two-level-tops", ["0.9", "0.9 two-level", "1", "1 two-level"]),
     ] {
         let blob = f.path("both.srdh");
         let out = ok(args!["bake", scene, "-o", blob, flag, "both", "--train-res", "8"]);
-        assert!(out.contains("(kept ") && out.contains(shaped), "{flag}: {out}");
+        // `(kept V; tests per training ray: V1 C1, V2 C2, …)`: each top
+        // shaped, in order, with its cost, and the kept one the cheapest.
+        let (kept, costs) = out
+            .split_once("(kept ")
+            .and_then(|(_, rest)| rest.split_once(')'))
+            .and_then(|(inside, _)| inside.split_once("; tests per training ray: "))
+            .unwrap_or_else(|| panic!("{flag}: {out}"));
+        let costs: Vec<(&str, f64)> = costs
+            .split(", ")
+            .map(|top| {
+                let (name, cost) = top.rsplit_once(' ').unwrap_or_else(|| panic!("{flag}: {top}"));
+                (name, cost.parse().unwrap_or_else(|_| panic!("{flag}: {top}")))
+            })
+            .collect();
+        let names: Vec<&str> = costs.iter().map(|&(name, _)| name).collect();
+        assert_eq!(names, shaped, "{flag}");
+        let cheapest = costs.iter().map(|&(_, c)| c).fold(f64::INFINITY, f64::min);
+        assert!(
+            costs.iter().any(|&(name, c)| name == kept && c == cheapest),
+            "{flag}: {out}"
+        );
         let occ = f.path("both.occ");
         ok(args!["trace", blob, rays, "-o", occ]);
         assert_eq!(std::fs::read(&occ).unwrap(), expected, "{flag}");

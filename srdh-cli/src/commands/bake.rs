@@ -325,8 +325,18 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             times.final_s
         ));
         if let Some(choice) = &times.top_kept {
-            let shaped: Vec<String> = choice.shaped.iter().map(|(v, _)| v.to_string()).collect();
-            stages.push_str(&format!(" (kept {} of {})", choice.kept, shaped.join(", ")));
+            // Each top's training cost, so the margin the choice rested on shows.
+            let per_ray = 1.0 / times.train_rays.max(1) as f64;
+            let shaped: Vec<String> = choice
+                .shaped
+                .iter()
+                .map(|(v, cost)| format!("{v} {:.2}", cost * per_ray))
+                .collect();
+            stages.push_str(&format!(
+                " (kept {}; tests per training ray: {})",
+                choice.kept,
+                shaped.join(", ")
+            ));
         }
     }
     println!("{stages}");
