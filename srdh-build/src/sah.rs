@@ -434,7 +434,21 @@ pub(crate) fn best_split(
     config: &SahConfig,
 ) -> Option<Split> {
     let binnings = Binning::per_axis(centroids, config.bins)?;
-    let bins = Bins::of(prims, &binnings);
+    if prims.len() <= FEW_FOR_BINS {
+        best_split_of_few(prims, bounds, &binnings, config)
+    } else {
+        best_split_of_rows(prims, bounds, &binnings, config)
+    }
+}
+
+/// [`best_split`] from full rows of bins.
+fn best_split_of_rows(
+    prims: &[Prim],
+    bounds: &Aabb,
+    binnings: &[Option<Binning>; 3],
+    config: &SahConfig,
+) -> Option<Split> {
+    let bins = Bins::of(prims, binnings);
     let parent_area = bounds.half_area();
     let mut best: Option<Split> = None;
     // right_cost[i]: area × count of bins i.. (the right side of split i);
@@ -474,6 +488,70 @@ pub(crate) fn best_split(
                 best = Some(Split {
                     binning: *binning,
                     last_left_bin: i,
+                    cost,
+                });
+            }
+        }
+    }
+    best
+}
+
+/// Nodes of at most this many triangles find their best split from their
+/// own bins, not from full rows: clearing and sweeping three rows of 32 bins
+/// for a node of a few triangles was most of the build's time below the top
+/// levels.
+const FEW_FOR_BINS: usize = 8;
+
+/// [`best_split`] over at most [`FEW_FOR_BINS`] primitives: on each axis the
+/// occupied bins alone, in order, priced exactly as the full rows price them
+/// (the same unions, counts and comparisons, so the same split; a split after
+/// an empty bin is the one before it, which the full sweep keeps too).
+fn best_split_of_few(
+    prims: &[Prim],
+    bounds: &Aabb,
+    binnings: &[Option<Binning>; 3],
+    config: &SahConfig,
+) -> Option<Split> {
+    let parent_area = bounds.half_area();
+    let mut best: Option<Split> = None;
+    let mut occupied = [(0usize, EMPTY_BIN); FEW_FOR_BINS];
+    let mut right_cost = [0.0f32; FEW_FOR_BINS];
+    for binning in binnings.iter().flatten() {
+        let mut keyed = [(0usize, Aabb::EMPTY); FEW_FOR_BINS];
+        for (slot, p) in keyed.iter_mut().zip(prims) {
+            *slot = (binning.bin(p.centroid()), p.bounds);
+        }
+        let keyed = &mut keyed[..prims.len()];
+        keyed.sort_unstable_by_key(|&(bin, _)| bin);
+        // Occupied bins in increasing order, with their bounds and counts.
+        let mut n = 0;
+        for &(bin, b) in keyed.iter() {
+            if n > 0 && occupied[n - 1].0 == bin {
+                let last = &mut occupied[n - 1].1;
+                last.bounds = last.bounds.union(b);
+                last.count += 1;
+            } else {
+                occupied[n] = (bin, Bin { bounds: b, count: 1 });
+                n += 1;
+            }
+        }
+        let mut acc = EMPTY_BIN;
+        for g in (1..n).rev() {
+            acc.bounds = acc.bounds.union(occupied[g].1.bounds);
+            acc.count += occupied[g].1.count;
+            right_cost[g] = acc.bounds.half_area() * acc.count as f32;
+        }
+        let mut left = EMPTY_BIN;
+        for g in 0..n.saturating_sub(1) {
+            left.bounds = left.bounds.union(occupied[g].1.bounds);
+            left.count += occupied[g].1.count;
+            let cost = config.traversal_cost
+                + config.triangle_cost * (left.bounds.half_area() * left.count as f32 + right_cost[g + 1])
+                    / parent_area.max(f32::MIN_POSITIVE);
+            if best.is_none_or(|b| cost < b.cost) {
+                best = Some(Split {
+                    binning: *binning,
+                    last_left_bin: occupied[g].0,
                     cost,
                 });
             }
@@ -788,6 +866,50 @@ mod tests {
             Bvh::from_build_tree(Some(&root), &input, order).unwrap()
         };
         [built(false), built(true)]
+    }
+
+    /// A node of few triangles finds the split the full rows of bins find:
+    /// the same axis, bin and cost, bit for bit, on random triangles, on
+    /// triangles sharing a centroid or a plane, and with few or many bins.
+    #[test]
+    fn few_triangles_split_as_full_rows_split_them() {
+        let mut splits = 0;
+        for seed in 0..600u64 {
+            let (mut soup, _) = crate::kernels::tests::scene(seed, FEW_FOR_BINS, 0);
+            match seed % 4 {
+                // Copies: several triangles per bin, and centroids that coincide.
+                1 => {
+                    let first = soup[0];
+                    soup[1..4].fill(first);
+                }
+                // All in one plane: an axis that cannot be binned.
+                2 => soup
+                    .iter_mut()
+                    .for_each(|t| t.v.iter_mut().for_each(|v| v[2] = 1.0)),
+                _ => {}
+            }
+            let n = 1 + (seed as usize / 4) % FEW_FOR_BINS;
+            let config = SahConfig {
+                bins: [2, 3, 7, 32, 256][(seed as usize / 3) % 5],
+                ..SahConfig::default()
+            };
+            let prims = prepare(&soup[..n], &config).unwrap();
+            let (bounds, centroids) = bounds_of(&prims);
+            let Some(binnings) = Binning::per_axis(&centroids, config.bins) else {
+                continue;
+            };
+            let key =
+                |split: Option<Split>| split.map(|s| (s.binning.axis, s.last_left_bin, s.cost.to_bits()));
+            let few = best_split_of_few(&prims, &bounds, &binnings, &config);
+            assert_eq!(
+                key(few),
+                key(best_split_of_rows(&prims, &bounds, &binnings, &config)),
+                "seed {seed}: {n} triangles, {} bins",
+                config.bins
+            );
+            splits += usize::from(few.is_some());
+        }
+        assert!(splits > 300, "only {splits} nodes had a split to compare");
     }
 
     /// Copying an earlier SAH tree's subtrees gives the tree the build makes
