@@ -665,17 +665,21 @@ pub(crate) fn build_node(
 /// would make, up to the order of triangles within a leaf.
 pub(crate) struct EarlierTree<'t> {
     nodes: &'t [Node],
-    /// Per node: the positions `lo..hi` of its triangles in the tree's
-    /// order, its height (a leaf 1) and its largest leaf.
+    /// Per node: where its triangles start in the tree's order (they end
+    /// where its parent's next child's start, or with the parent's), its
+    /// height and its largest leaf; 8 bytes a node, as the tree it shadows
+    /// can have tens of millions.
     spans: Vec<Span>,
+    /// The tree's triangles: the root's span ends here.
+    triangles: u32,
 }
 
 #[derive(Clone, Copy, Default)]
 struct Span {
     lo: u32,
-    hi: u32,
-    height: u32,
-    largest_leaf: u32,
+    height: u16,
+    /// Saturated at `u16::MAX`, which no leaf limit then admits.
+    largest_leaf: u16,
 }
 
 impl<'t> EarlierTree<'t> {
@@ -691,33 +695,36 @@ impl<'t> EarlierTree<'t> {
             p.earlier_position = *position.get(p.index as usize)?;
         }
         let nodes = tree.nodes();
-        let ranges = tree.subtree_ranges();
         let mut spans = vec![Span::default(); nodes.len()];
         // Children come after their parent, so a reverse sweep sees them first.
         for (i, node) in nodes.iter().enumerate().rev() {
-            let (lo, hi) = ranges[i];
-            let (height, largest_leaf) = if node.is_leaf() {
-                (1, node.triangle_count())
+            spans[i] = if node.is_leaf() {
+                Span {
+                    lo: node.index,
+                    height: 1,
+                    largest_leaf: u16::try_from(node.triangle_count()).unwrap_or(u16::MAX),
+                }
             } else {
                 let (l, r) = (spans[node.index as usize], spans[node.index as usize + 1]);
-                (1 + l.height.max(r.height), l.largest_leaf.max(r.largest_leaf))
-            };
-            spans[i] = Span {
-                lo,
-                hi,
-                height,
-                largest_leaf,
+                Span {
+                    lo: l.lo,
+                    height: 1 + l.height.max(r.height),
+                    largest_leaf: l.largest_leaf.max(r.largest_leaf),
+                }
             };
         }
-        Some(EarlierTree { nodes, spans })
+        Some(EarlierTree {
+            nodes,
+            spans,
+            triangles: prims.len() as u32,
+        })
     }
 
     /// The node whose triangles are exactly positions `lo..hi`, if any.
     fn find(&self, lo: u32, hi: u32) -> Option<usize> {
-        let mut i = 0;
+        let (mut i, mut range) = (0, (self.spans.first()?.lo, self.triangles));
         loop {
-            let span = self.spans.get(i)?;
-            if (span.lo, span.hi) == (lo, hi) {
+            if range == (lo, hi) {
                 return Some(i);
             }
             let node = &self.nodes[i];
@@ -725,8 +732,13 @@ impl<'t> EarlierTree<'t> {
                 return None;
             }
             let left = node.index as usize;
-            i = if hi <= self.spans[left].hi { left } else { left + 1 };
-            if !(self.spans[i].lo <= lo && hi <= self.spans[i].hi) {
+            let split = self.spans[left + 1].lo;
+            (i, range) = if hi <= split {
+                (left, (range.0, split))
+            } else {
+                (left + 1, (split, range.1))
+            };
+            if !(range.0 <= lo && hi <= range.1) {
                 return None;
             }
         }
@@ -751,7 +763,10 @@ impl<'t> EarlierTree<'t> {
         }
         let found = self.find(lo, hi + 1)?;
         let span = self.spans[found];
-        if level - 1 + span.height as usize > config.max_depth || span.largest_leaf > config.max_leaf_size {
+        if level - 1 + usize::from(span.height) > config.max_depth
+            || span.largest_leaf == u16::MAX
+            || u32::from(span.largest_leaf) > config.max_leaf_size
+        {
             return None;
         }
         // Into the earlier tree's order, in place: each swap puts one

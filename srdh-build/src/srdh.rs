@@ -725,6 +725,10 @@ pub fn build_srdh_reported(
         .take()
         .map(|root| complete(root, &mut top.prims, top.unreached, config, earlier.as_ref()));
     let order = top.prims.iter().map(|p| p.index).collect();
+    // Neither is read again: freed before the flat tree is made, the peak
+    // of the build (the build tree and the flat one at once).
+    drop(earlier);
+    drop(top.prims);
     Ok((Bvh::from_build_tree(root.as_ref(), triangles, order)?, choice))
 }
 

@@ -208,7 +208,10 @@ impl Bvh {
         order: Vec<u32>,
     ) -> Result<Bvh, BvhError> {
         check_permutation(&order, input.len())?;
-        let mut nodes = Vec::new();
+        // A binary tree over n triangles, each leaf holding one or more, has at
+        // most 2n - 1 nodes: reserved at once, the array is never copied to
+        // grow, and the pages a smaller tree leaves untouched cost nothing.
+        let mut nodes = Vec::with_capacity((2 * input.len()).saturating_sub(1));
         if let Some(root) = root {
             nodes.push(Node::zeroed());
             flatten(root, 0, &mut nodes);
