@@ -481,19 +481,33 @@ fn best_split_of_rows(
             if left.count == 0 || right.is_nan() {
                 continue;
             }
-            let cost = config.traversal_cost
-                + config.triangle_cost * (left.bounds.half_area() * left.count as f32 + right)
-                    / parent_area.max(f32::MIN_POSITIVE);
-            if best.is_none_or(|b| cost < b.cost) {
-                best = Some(Split {
-                    binning: *binning,
-                    last_left_bin: i,
-                    cost,
-                });
-            }
+            offer_split(&mut best, config, parent_area, (&left, right), (binning, i));
         }
     }
     best
+}
+
+/// Price the split after `last_left_bin` of `binning`, whose left side is
+/// `left` and whose right side's area times count is `right`, and keep it in
+/// `best` if it is cheaper (the first of equals stays): the one formula both
+/// sweeps use.
+fn offer_split(
+    best: &mut Option<Split>,
+    config: &SahConfig,
+    parent_area: f32,
+    (left, right): (&Bin, f32),
+    (binning, last_left_bin): (&Binning, usize),
+) {
+    let cost = config.traversal_cost
+        + config.triangle_cost * (left.bounds.half_area() * left.count as f32 + right)
+            / parent_area.max(f32::MIN_POSITIVE);
+    if best.is_none_or(|b| cost < b.cost) {
+        *best = Some(Split {
+            binning: *binning,
+            last_left_bin,
+            cost,
+        });
+    }
 }
 
 /// Nodes of at most this many triangles find their best split from their
@@ -545,16 +559,13 @@ fn best_split_of_few(
         for g in 0..n.saturating_sub(1) {
             left.bounds = left.bounds.union(occupied[g].1.bounds);
             left.count += occupied[g].1.count;
-            let cost = config.traversal_cost
-                + config.triangle_cost * (left.bounds.half_area() * left.count as f32 + right_cost[g + 1])
-                    / parent_area.max(f32::MIN_POSITIVE);
-            if best.is_none_or(|b| cost < b.cost) {
-                best = Some(Split {
-                    binning: *binning,
-                    last_left_bin: occupied[g].0,
-                    cost,
-                });
-            }
+            offer_split(
+                &mut best,
+                config,
+                parent_area,
+                (&left, right_cost[g + 1]),
+                (binning, occupied[g].0),
+            );
         }
     }
     best
