@@ -781,12 +781,17 @@ impl<'t> EarlierTree<'t> {
             return None;
         }
         // Into the earlier tree's order, in place: each swap puts one
-        // primitive where it belongs (positions fill `lo..=hi` exactly).
+        // primitive where it belongs (positions fill `lo..=hi` exactly). A
+        // position held twice, which `EarlierTree::new` never sets, would swap
+        // forever: it ends the copy instead (the order is no part of the set).
         for i in 0..prims.len() {
             loop {
                 let home = (prims[i].earlier_position - lo) as usize;
                 if home == i {
                     break;
+                }
+                if prims[home].earlier_position == prims[i].earlier_position {
+                    return None;
                 }
                 prims.swap(i, home);
             }
@@ -936,6 +941,33 @@ mod tests {
             splits += usize::from(few.is_some());
         }
         assert!(splits > 300, "only {splits} nodes had a split to compare");
+    }
+
+    /// Primitives whose earlier positions repeat (which `EarlierTree::new`
+    /// never sets, but a bug might) fill their range's width without filling
+    /// the range: the copy gives up, and the build makes the tree itself.
+    #[test]
+    fn repeated_earlier_positions_are_built_not_copied() {
+        let soup = grid_soup(40);
+        let config = SahConfig::default();
+        let earlier = build_sah(&soup, &config).unwrap();
+        let mut prims = prepare(&soup, &config).unwrap();
+        let tree = EarlierTree::new(&earlier, &mut prims).unwrap();
+        let mut fresh = prepare(&soup, &config).unwrap();
+        let own = build_node(&mut fresh, 0, 1, &config, None);
+        // Positions 0, 0, 2, 3, …: as wide as the whole range, 1 missing.
+        let zero = prims.iter().position(|p| p.earlier_position == 0).unwrap();
+        let one = prims.iter().position(|p| p.earlier_position == 1).unwrap();
+        prims[one].earlier_position = prims[zero].earlier_position;
+        let root = build_node(&mut prims, 0, 1, &config, Some(&tree));
+        let order: Vec<u32> = prims.iter().map(|p| p.index).collect();
+        let built = Bvh::from_build_tree(Some(&root), &soup, order).unwrap();
+        let own_order: Vec<u32> = fresh.iter().map(|p| p.index).collect();
+        let own = Bvh::from_build_tree(Some(&own), &soup, own_order).unwrap();
+        assert!(
+            shape(&built) == shape(&own),
+            "the tree the build makes over the same triangles"
+        );
     }
 
     /// Copying an earlier SAH tree's subtrees gives the tree the build makes
