@@ -705,27 +705,20 @@ impl<'t> EarlierTree<'t> {
         for p in prims.iter_mut() {
             p.earlier_position = *position.get(p.index as usize)?;
         }
-        let nodes = tree.nodes();
-        let mut spans = vec![Span::default(); nodes.len()];
-        // Children come after their parent, so a reverse sweep sees them first.
-        for (i, node) in nodes.iter().enumerate().rev() {
-            spans[i] = if node.is_leaf() {
-                Span {
-                    lo: node.index,
-                    height: 1,
-                    largest_leaf: u16::try_from(node.triangle_count()).unwrap_or(u16::MAX),
-                }
-            } else {
-                let (l, r) = (spans[node.index as usize], spans[node.index as usize + 1]);
-                Span {
-                    lo: l.lo,
-                    height: 1 + l.height.max(r.height),
-                    largest_leaf: l.largest_leaf.max(r.largest_leaf),
-                }
-            };
-        }
+        let spans = tree.fold_up(
+            |leaf| Span {
+                lo: leaf.index,
+                height: 1,
+                largest_leaf: u16::try_from(leaf.triangle_count()).unwrap_or(u16::MAX),
+            },
+            |_, l, r| Span {
+                lo: l.lo,
+                height: 1 + l.height.max(r.height),
+                largest_leaf: l.largest_leaf.max(r.largest_leaf),
+            },
+        );
         Some(EarlierTree {
-            nodes,
+            nodes: tree.nodes(),
             spans,
             triangles: prims.len() as u32,
         })

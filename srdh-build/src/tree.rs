@@ -265,16 +265,29 @@ impl Bvh {
     /// leaf order).
     #[must_use]
     pub fn subtree_ranges(&self) -> Vec<(u32, u32)> {
-        let mut range = vec![(0, 0); self.nodes.len()];
+        self.fold_up(
+            |leaf| (leaf.index, leaf.index + leaf.triangle_count()),
+            |_, (lo, _), (_, hi)| (lo, hi),
+        )
+    }
+
+    /// A value per node, bottom-up: `leaf(node)` at a leaf, `inner(node,
+    /// left, right)` from its children's values at an inner node.
+    pub(crate) fn fold_up<T: Copy + Default>(
+        &self,
+        leaf: impl Fn(&Node) -> T,
+        inner: impl Fn(&Node, T, T) -> T,
+    ) -> Vec<T> {
+        let mut values = vec![T::default(); self.nodes.len()];
         // Children come after their parent, so a reverse sweep sees them first.
         for (i, n) in self.nodes.iter().enumerate().rev() {
-            range[i] = if n.is_leaf() {
-                (n.index, n.index + n.triangle_count())
+            values[i] = if n.is_leaf() {
+                leaf(n)
             } else {
-                (range[n.index as usize].0, range[n.index as usize + 1].1)
+                inner(n, values[n.index as usize], values[n.index as usize + 1])
             };
         }
-        range
+        values
     }
 
     /// Levels of the tree.
