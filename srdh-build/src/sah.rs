@@ -234,6 +234,58 @@ impl Binning {
     }
 }
 
+/// The three axes' [`Binning::bin`] at once: the same subtraction and
+/// product per lane, so the same bins, and a clamp to `[0, bins − 1]` before
+/// the conversion instead of after (equal for the integral bound; a NaN
+/// product, of a centroid at the origin times an infinite scale, becomes
+/// 0 in both: `max` returns its second operand, 0, and `as` maps NaN to 0).
+struct BinLanes {
+    origin: Vec3A,
+    scale: Vec3A,
+    last: Vec3A,
+}
+
+impl BinLanes {
+    /// Lanes of `binnings`; an axis without one maps everything to bin 0.
+    fn new(binnings: &[Option<Binning>; 3]) -> BinLanes {
+        let lane = |f: fn(&Binning) -> f32| {
+            Vec3A::from_array(binnings.each_ref().map(|b| b.as_ref().map_or(0.0, f)))
+        };
+        BinLanes {
+            origin: lane(|b| b.origin),
+            scale: lane(|b| b.scale),
+            last: lane(|b| (b.bins - 1) as f32),
+        }
+    }
+
+    #[inline]
+    fn bins(&self, centroid: Vec3A) -> [u32; 3] {
+        let clamped = ((centroid - self.origin) * self.scale)
+            .max(Vec3A::ZERO)
+            .min(self.last);
+        truncate(clamped)
+    }
+}
+
+/// The lanes of `v`, each in `[0, 2³¹)`, truncated: one SSE2 conversion
+/// (baseline on x86-64) instead of three saturating ones.
+#[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+#[inline]
+fn truncate(v: Vec3A) -> [u32; 3] {
+    use std::arch::x86_64::{__m128, _mm_cvttps_epi32};
+    // SAFETY: SSE2 is enabled (the `cfg`); the conversion reads no memory.
+    // Non-negative, so each `i32` lane reads as the same `u32`.
+    let lanes: [u32; 4] = bytemuck::cast(unsafe { _mm_cvttps_epi32(__m128::from(v)) });
+    [lanes[0], lanes[1], lanes[2]]
+}
+
+/// The lanes of `v`, each in `[0, 2³¹)`, truncated.
+#[cfg(not(all(target_arch = "x86_64", target_feature = "sse2")))]
+#[inline]
+fn truncate(v: Vec3A) -> [u32; 3] {
+    v.as_uvec3().to_array()
+}
+
 #[derive(Clone, Copy)]
 pub(crate) struct Bin {
     pub(crate) bounds: Aabb,
@@ -289,10 +341,14 @@ impl Bins {
     }
 
     fn add(&mut self, binnings: &[Option<Binning>; 3], prims: &[Prim]) {
+        let lanes = BinLanes::new(binnings);
+        let rows = [0, self.stride, 2 * self.stride];
         for p in prims {
-            let c = p.centroid();
-            for b in binnings.iter().flatten() {
-                let bin = &mut self.bins[b.axis * self.stride + b.bin(c)];
+            // An axis that cannot be binned fills bin 0 of its row, which
+            // nothing reads: cheaper than a branch per axis.
+            let bins = lanes.bins(p.centroid());
+            for (row, bin) in rows.into_iter().zip(bins) {
+                let bin = &mut self.bins[row + bin as usize];
                 bin.bounds = bin.bounds.union(p.bounds);
                 bin.count += 1;
             }
@@ -359,15 +415,11 @@ impl PairBins {
         }
     }
 
-    fn bin_on(&self, axis: usize, centroid: Vec3A) -> usize {
-        self.binnings[axis].map_or(0, |b| b.bin(centroid))
-    }
-
     fn add(&mut self, prims: &[Prim]) {
         let square = self.stride * self.stride;
+        let lanes = BinLanes::new(&self.binnings);
         for p in prims {
-            let c = p.centroid();
-            let bins = [0, 1, 2].map(|axis| self.bin_on(axis, c));
+            let bins = lanes.bins(p.centroid()).map(|b| b as usize);
             for (pair, &(a, b)) in AXIS_PAIRS.iter().enumerate() {
                 let cell = &mut self.cells[pair * square + bins[a] * self.stride + bins[b]];
                 cell.bounds = cell.bounds.union(p.bounds);
@@ -890,6 +942,50 @@ mod tests {
             Bvh::from_build_tree(Some(&root), &input, order).unwrap()
         };
         [built(false), built(true)]
+    }
+
+    /// The three-lane binning gives each axis the bin [`Binning::bin`] gives:
+    /// for every centroid of random nodes (their extremes among them), with
+    /// 2 to 256 bins, an axis without a binning, and an extent so small that
+    /// the scale is infinite (the smallest centroid then gives a NaN product).
+    #[test]
+    fn three_lane_bins_are_each_axis_bins() {
+        let mut checked = 0;
+        for seed in 0..200u64 {
+            let (mut soup, _) = crate::kernels::tests::scene(seed, 40, 0);
+            match seed % 4 {
+                // All in one plane: z cannot be binned.
+                1 => soup
+                    .iter_mut()
+                    .for_each(|t| t.v.iter_mut().for_each(|v| v[2] = 1.0)),
+                // Centroids a denormal apart on x: an infinite scale.
+                2 => soup.iter_mut().enumerate().for_each(|(i, t)| {
+                    let x = if i % 2 == 0 { 0.0 } else { f32::from_bits(1) };
+                    t.v.iter_mut().for_each(|v| v[0] = x);
+                }),
+                _ => {}
+            }
+            let bins = [2, 3, 7, 32, 256][(seed as usize / 4) % 5];
+            let prims = prepare(&soup, &SahConfig::default()).unwrap();
+            let (_, centroids) = bounds_of(&prims);
+            let Some(binnings) = Binning::per_axis(&centroids, bins) else {
+                continue;
+            };
+            let lanes = BinLanes::new(&binnings);
+            for p in &prims {
+                let c = p.centroid();
+                let three = lanes.bins(c);
+                for (axis, binning) in binnings.iter().enumerate() {
+                    let expected = binning.map_or(0, |b| b.bin(c));
+                    assert_eq!(
+                        three[axis] as usize, expected,
+                        "seed {seed}, axis {axis}, {c}, {bins} bins"
+                    );
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 20_000, "only {checked} bins compared");
     }
 
     /// A node of few triangles finds the split the full rows of bins find:
