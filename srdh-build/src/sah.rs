@@ -228,9 +228,16 @@ impl Binning {
         binnings.iter().any(Option::is_some).then_some(binnings)
     }
 
+    /// Clamped to `[0, bins − 1]` before the conversion, as [`BinLanes`]
+    /// does, so the conversion needs no saturation.
     #[inline]
     pub(crate) fn bin(&self, centroid: Vec3A) -> usize {
-        (((centroid[self.axis] - self.origin) * self.scale) as usize).min(self.bins - 1)
+        let clamped = ((centroid[self.axis] - self.origin) * self.scale)
+            .max(0.0)
+            .min((self.bins - 1) as f32);
+        // SAFETY: `max` maps NaN to 0, so `clamped` is a finite number in
+        // `[0, bins − 1]` (bins ≤ MAX_BINS), which truncates into a `u32`.
+        unsafe { clamped.to_int_unchecked::<u32>() as usize }
     }
 }
 
@@ -944,12 +951,13 @@ mod tests {
         [built(false), built(true)]
     }
 
-    /// The three-lane binning gives each axis the bin [`Binning::bin`] gives:
+    /// The three-lane binning and [`Binning::bin`] give each axis the bin of
+    /// the plain form (a saturating conversion, then the bound):
     /// for every centroid of random nodes (their extremes among them), with
     /// 2 to 256 bins, an axis without a binning, and an extent so small that
     /// the scale is infinite (the smallest centroid then gives a NaN product).
     #[test]
-    fn three_lane_bins_are_each_axis_bins() {
+    fn both_binnings_give_the_plain_forms_bins() {
         let mut checked = 0;
         for seed in 0..200u64 {
             let (mut soup, _) = crate::kernels::tests::scene(seed, 40, 0);
@@ -976,11 +984,14 @@ mod tests {
                 let c = p.centroid();
                 let three = lanes.bins(c);
                 for (axis, binning) in binnings.iter().enumerate() {
-                    let expected = binning.map_or(0, |b| b.bin(c));
-                    assert_eq!(
-                        three[axis] as usize, expected,
-                        "seed {seed}, axis {axis}, {c}, {bins} bins"
-                    );
+                    // The plain form: a saturating conversion, then the bound.
+                    let expected =
+                        binning.map_or(0, |b| (((c[axis] - b.origin) * b.scale) as usize).min(b.bins - 1));
+                    let context = format!("seed {seed}, axis {axis}, {c}, {bins} bins");
+                    assert_eq!(three[axis] as usize, expected, "{context}");
+                    if let Some(b) = binning {
+                        assert_eq!(b.bin(c), expected, "{context}");
+                    }
                     checked += 1;
                 }
             }
