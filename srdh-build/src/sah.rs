@@ -228,8 +228,11 @@ impl Binning {
         binnings.iter().any(Option::is_some).then_some(binnings)
     }
 
-    /// Clamped to `[0, bins − 1]` before the conversion, as [`BinLanes`]
-    /// does, so the conversion needs no saturation.
+    /// The bin of `centroid`, clamped to `[0, bins − 1]` before the
+    /// conversion, which then needs no saturation: the bin of converting
+    /// first and bounding after (equal for an integral bound; a NaN product,
+    /// of a centroid at the origin times an infinite scale, is bin 0 either
+    /// way: `max` returns 0 and `as` maps NaN to 0).
     #[inline]
     pub(crate) fn bin(&self, centroid: Vec3A) -> usize {
         let clamped = ((centroid[self.axis] - self.origin) * self.scale)
@@ -241,11 +244,9 @@ impl Binning {
     }
 }
 
-/// The three axes' [`Binning::bin`] at once: the same subtraction and
-/// product per lane, so the same bins, and a clamp to `[0, bins − 1]` before
-/// the conversion instead of after (equal for the integral bound; a NaN
-/// product, of a centroid at the origin times an infinite scale, becomes
-/// 0 in both: `max` returns its second operand, 0, and `as` maps NaN to 0).
+/// [`Binning::bin`] on the three axes at once: one vector subtraction,
+/// product, clamp and conversion per triangle, the same bins (`_mm_max_ps`
+/// returns its second operand, 0, for a NaN, as `f32::max` does).
 struct BinLanes {
     origin: Vec3A,
     scale: Vec3A,
@@ -317,7 +318,8 @@ pub(crate) struct Bins {
 
 impl Bins {
     fn empty(binnings: &[Option<Binning>; 3]) -> Bins {
-        let stride = binnings.iter().flatten().map(|b| b.bins).max().unwrap_or(0);
+        // At least one bin a row: every row is filled (see `add`).
+        let stride = binnings.iter().flatten().map(|b| b.bins).max().unwrap_or(1);
         Bins {
             bins: vec![EMPTY_BIN; 3 * stride],
             stride,
