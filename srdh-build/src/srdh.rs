@@ -451,10 +451,16 @@ impl Default for SrdhConfig {
     }
 }
 
+/// Children of fewer triangles than this take their hit price from a table.
+const HIT_PRICES: usize = 4096;
+
 struct Context<'a> {
     config: &'a SrdhConfig,
     /// This candidate's hit price exponent.
     hit_exponent: f64,
+    /// `n^hit_exponent` for `n` below [`HIT_PRICES`], where most children's
+    /// counts fall (`powf` was 2% of the SRDH stage's instructions).
+    hit_prices: Vec<f64>,
     /// Whether this candidate's direction-dependent kernels may read any axis.
     any_axis: bool,
     /// The levels whose nodes this top chooses by the two-level estimate
@@ -771,6 +777,14 @@ fn build_top(
     let ctx = Context {
         config,
         hit_exponent: variant.hit_exponent,
+        // Exponent 1 prices a child by its count, with no table.
+        hit_prices: if variant.hit_exponent == 1.0 {
+            Vec::new()
+        } else {
+            (0..HIT_PRICES.min(prims.len() + 1))
+                .map(|n| (n as f64).powf(variant.hit_exponent))
+                .collect()
+        },
         any_axis: variant.any_axis,
         two_level_levels: if variant.two_level {
             config.two_level_levels
@@ -1204,18 +1218,20 @@ fn price_binned(
         let split_axis = Axis::from_index(binning.axis).unwrap_or(Axis::X);
         // What a ray that hits inside each candidate child pays for it (only
         // read where one does; `powf` was a tenth of the build's time).
-        let price = |n: f64| {
+        let price = |n: u32| {
             if ctx.hit_exponent == 1.0 {
-                n
+                f64::from(n)
             } else {
-                n.powf(ctx.hit_exponent)
+                ctx.hit_prices
+                    .get(n as usize)
+                    .copied()
+                    .unwrap_or_else(|| f64::from(n).powf(ctx.hit_exponent))
             }
         };
         hit_price.clear();
         hit_price.extend((0..splits).map(|i| {
-            let (nl, nr) = (f64::from(left_count[i]), f64::from(total - left_count[i]));
             if any_hit {
-                (price(nl), price(nr))
+                (price(left_count[i]), price(total - left_count[i]))
             } else {
                 (0.0, 0.0)
             }
