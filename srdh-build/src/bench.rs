@@ -39,6 +39,10 @@ pub struct BenchConfig {
     /// Also build `srdh-perfect` and `ordered-perfect` (trained on the test
     /// rays) and `oracle-sah`.
     pub perfect: bool,
+    /// Rounds of the SAH build, training render, all-hits trace and SRDH
+    /// (`all`) stage timed one after another, the first being the report's
+    /// own (see [`StageRatios`]); at least 1.
+    pub stage_rounds: usize,
 }
 
 impl Default for BenchConfig {
@@ -53,6 +57,7 @@ impl Default for BenchConfig {
             kernel_passes: 2,
             timed_passes: 5,
             perfect: true,
+            stage_rounds: 1,
         }
     }
 }
@@ -72,6 +77,56 @@ pub struct Stages {
     pub srdh_lr_s: f64,
     /// Stage 3 with the `all` kernel set, including its kernel re-choice.
     pub srdh_all_s: f64,
+}
+
+/// The SRDH stage's and all preprocessing's time over the SAH build's, each
+/// ratio taken within one round (its SAH build, training render, all-hits
+/// trace and SRDH stage timed one after another), over
+/// [`BenchConfig::stage_rounds`] rounds: single rounds scatter by ±25% on a
+/// shared machine, and a ratio of two stages run side by side cancels the
+/// drift a round sees.
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct StageRatios {
+    /// Rounds timed.
+    pub rounds: usize,
+    /// The SRDH (`all`) stage over the SAH build.
+    pub srdh_stage: Spread,
+    /// SAH build, training render, all-hits trace and SRDH stage together
+    /// over the SAH build.
+    pub all_preprocessing: Spread,
+}
+
+/// The median and range of a set of measurements.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Spread {
+    /// The middle value (the mean of the middle two of an even count).
+    pub median: f64,
+    /// The smallest.
+    pub min: f64,
+    /// The largest.
+    pub max: f64,
+}
+
+impl Spread {
+    /// The spread of `values`; all zero for none.
+    #[must_use]
+    pub fn of(values: &[f64]) -> Spread {
+        let mut sorted = values.to_vec();
+        sorted.sort_by(f64::total_cmp);
+        let n = sorted.len();
+        match (sorted.first(), sorted.last()) {
+            (Some(&min), Some(&max)) => Spread {
+                median: if n % 2 == 1 {
+                    sorted[n / 2]
+                } else {
+                    0.5 * (sorted[n / 2 - 1] + sorted[n / 2])
+                },
+                min,
+                max,
+            },
+            _ => Spread::default(),
+        }
+    }
 }
 
 /// The hit price exponent each SRDH build kept (see
@@ -148,8 +203,10 @@ pub struct BenchReport {
     pub occluded_fraction: f64,
     /// Per-method results, in a fixed order.
     pub methods: Vec<MethodResult>,
-    /// Seconds per stage.
+    /// Seconds per stage (the first round's).
     pub stages: Stages,
+    /// The stage ratios over every round.
+    pub stage_ratios: StageRatios,
     /// The hit price each SRDH build kept.
     pub hit_exponents_kept: KeptHitExponents,
     /// The kernel axes each SRDH build with direction kernels kept.
@@ -339,6 +396,28 @@ pub fn run_bench(
         bvh: all,
         build_s: preprocessing + srdh_all_s,
     });
+    let mut rounds = vec![(sah_s, preprocessing + srdh_all_s, srdh_all_s)];
+    for round in 2..=config.stage_rounds {
+        progress.stage(&format!(
+            "timing the stages again (round {round} of {})",
+            config.stage_rounds
+        ));
+        let (sah, sah_s) = timed(|| build_sah(&scene.triangles, &config.srdh.sah));
+        let sah = sah?;
+        let (train, train_s) = timed(|| shadow_rays(scene, &sah.view(), config.train_res, config.train_seed));
+        let (hits, hits_s) = timed(|| AllHits::trace(&sah, &train));
+        let (built, srdh_s) = timed(|| srdh_stage(scene, &sah, &train, &hits, &bake(KernelSet::All)));
+        built?;
+        rounds.push((sah_s, sah_s + train_s + hits_s + srdh_s, srdh_s));
+    }
+    let over_sah = |part: fn(&(f64, f64, f64)) -> f64| -> Vec<f64> {
+        rounds.iter().map(|round| part(round) / round.0).collect()
+    };
+    let stage_ratios = StageRatios {
+        rounds: rounds.len(),
+        srdh_stage: Spread::of(&over_sah(|round| round.2)),
+        all_preprocessing: Spread::of(&over_sah(|round| round.1)),
+    };
     if config.perfect {
         progress.stage("SRDH build on the test rays (perfect information)");
         let (test_hits, test_hits_s) = timed(|| AllHits::trace(&sah, &test_rays));
@@ -411,6 +490,7 @@ pub fn run_bench(
         occluded_fraction: reference_counts.occluded_fraction(),
         methods,
         stages,
+        stage_ratios,
         hit_exponents_kept: kept,
         kernel_axes_kept: kept_axes,
         estimates_kept: (config.srdh.two_level_levels > 0).then_some(kept_estimates),
@@ -454,5 +534,23 @@ fn result(name: &str, counts: &Counts, build_s: f64, bytes: Option<usize>) -> Me
         build_s,
         bytes,
         occluded: counts.occluded,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Spread;
+
+    #[test]
+    fn a_spread_is_the_middle_and_the_extremes_in_any_order() {
+        let spread = |values: &[f64]| {
+            let s = Spread::of(values);
+            (s.median, s.min, s.max)
+        };
+        assert_eq!(spread(&[3.0, 1.0, 2.0]), (2.0, 1.0, 3.0));
+        // An even count's median is the mean of its middle two.
+        assert_eq!(spread(&[4.0, 1.0, 3.0, 2.0]), (2.5, 1.0, 4.0));
+        assert_eq!(spread(&[1.5]), (1.5, 1.5, 1.5));
+        assert_eq!(spread(&[]), (0.0, 0.0, 0.0));
     }
 }

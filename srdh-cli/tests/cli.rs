@@ -373,6 +373,10 @@ fn bad_options_and_outputs_are_one_line_errors() {
         &["--passes", "at least 1"],
     );
     fails(
+        args!["bench", scene, "--stage-rounds", "0"],
+        &["--stage-rounds", "0 is not in 1..=1000"],
+    );
+    fails(
         args!["trace", blob, rays, "--threads", "0"],
         &["--threads", "at least 1"],
     );
@@ -775,14 +779,21 @@ fn bench_writes_its_json_report_and_chart() {
         "8",
         "--passes",
         "1",
+        "--stage-rounds",
+        "3",
         "--json",
         json,
         "--chart",
         chart
     ]);
     assert!(out.contains("srdh-all"), "{out}");
+    assert!(
+        out.contains("over 3 rounds, median (range): SRDH(all) stage"),
+        "{out}"
+    );
     let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
     assert_eq!(report["methods"].as_array().unwrap().len(), 11);
+    assert_eq!(report["stage_ratios"]["rounds"], 3);
     let svg = std::fs::read_to_string(&chart).unwrap();
     assert!(
         svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"),

@@ -37,12 +37,37 @@ fn bench_report_has_the_documented_schema() {
         train_res: 8,
         test_res: 24,
         timed_passes: 1,
+        stage_rounds: 3,
         ..BenchConfig::default()
     };
     let report = run_bench(&scene, "demo", &config, &mut ()).unwrap();
     let json = serde_json::to_value(&report).unwrap();
     for key in ["scene", "triangles", "test_rays", "occluded_fraction", "methods"] {
         assert!(json.get(key).is_some(), "missing {key}");
+    }
+    // Three rounds of stage timings, each ratio within its round; the first
+    // round's is the one `stages` reports, so it lies in the range.
+    let ratios = &json["stage_ratios"];
+    assert_eq!(ratios["rounds"], 3);
+    let stages = &report.stages;
+    let first = [
+        ("srdh_stage", stages.srdh_all_s / stages.sah_s),
+        (
+            "all_preprocessing",
+            (stages.sah_s + stages.train_rays_s + stages.all_hits_s + stages.srdh_all_s) / stages.sah_s,
+        ),
+    ];
+    for (key, first) in first {
+        let [median, min, max] = ["median", "min", "max"].map(|k| ratios[key][k].as_f64().unwrap());
+        assert!(
+            0.0 < min && min <= median && median <= max,
+            "stage_ratios.{key}: {}",
+            ratios[key]
+        );
+        assert!(
+            min <= first && first <= max,
+            "stage_ratios.{key} misses the first round's {first}"
+        );
     }
     assert_eq!(json["scene"], "demo");
     assert_eq!(json["triangles"], scene.triangles.len());

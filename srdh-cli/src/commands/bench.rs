@@ -30,6 +30,11 @@ pub struct Args {
     /// Skip `srdh-perfect`, `ordered-perfect` and `oracle-sah` (the slow bounds).
     #[arg(long)]
     no_perfect: bool,
+    /// Time the SAH build, training render, all-hits trace and SRDH stage this
+    /// many rounds, one after another, and report the median and range of
+    /// their ratios to the SAH build, each taken within a round.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    stage_rounds: u32,
     /// Rounds of bottom-up kernel re-choice after each build.
     #[arg(long, default_value_t = BenchConfig::default().kernel_passes)]
     kernel_passes: usize,
@@ -89,6 +94,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         timed_passes: args.passes,
         kernel_passes: args.kernel_passes,
         perfect: !args.no_perfect,
+        stage_rounds: args.stage_rounds as usize,
         ..BenchConfig::default()
     };
     let report = run_bench(&scene, &name, &config, &mut Spinner::new())?;
@@ -163,6 +169,14 @@ pub fn print_report(report: &BenchReport, train_res: u32) {
         all,
         all / s.sah_s
     );
+    let ratios = &report.stage_ratios;
+    if ratios.rounds > 1 {
+        let (stage, all) = (&ratios.srdh_stage, &ratios.all_preprocessing);
+        println!(
+            "over {} rounds, median (range): SRDH(all) stage {:.2}× ({:.2}–{:.2}×) SAH; all preprocessing {:.2}× ({:.2}–{:.2}×) SAH",
+            ratios.rounds, stage.median, stage.min, stage.max, all.median, all.min, all.max
+        );
+    }
     let kept = &report.hit_exponents_kept;
     let axes = &report.kernel_axes_kept;
     println!(

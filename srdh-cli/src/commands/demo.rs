@@ -21,6 +21,10 @@ pub struct Args {
     /// Timed passes per method (median reported).
     #[arg(long, default_value_t = 5)]
     passes: usize,
+    /// Rounds of the stage timings, one after another, whose median ratios
+    /// to the SAH build are printed (single rounds scatter widely).
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    stage_rounds: u32,
     /// Instead of running, write the scene as `DIR/demo.obj` and `DIR/scene.toml`.
     #[arg(long, value_name = "DIR")]
     export: Option<PathBuf>,
@@ -45,6 +49,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         train_res: args.train_res,
         test_res: args.test_res,
         timed_passes: args.passes,
+        stage_rounds: args.stage_rounds as usize,
         ..BenchConfig::default()
     };
     let report = run_bench(&scene, "demo bedroom", &config, &mut Spinner::new())?;
