@@ -47,6 +47,13 @@
 //!   spread between training sets narrows on conference (12.7 → 10.0
 //!   points), sibenik (7.3 → 6.3) and bunny (3.3 → 1.8) and widens on
 //!   armadillo (2.9 → 4.5).
+//!   Measured again with the two-level top (below): 0.9 alone keeps the
+//!   same 16×16 trees on five scenes and saves 16–25% of the SRDH stage's
+//!   instructions, but loses armadillo (−6.6% → −4.4%), crytek_sponza from
+//!   8×8 (−53.8% → −45.4%), sibenik with 8 bins (−23.0% → −15.2%) and
+//!   `city:50k:3` (−9.5% → −8.8%); shaping the paper's top only below 200
+//!   training rays still loses the last two. So both tops stay (README,
+//!   "SRDH against the SAH baselines").
 //! - **Nodes few or no rays reach:** an SAH prior of `sah_weight`
 //!   pseudo-rays, which cross the node, hit nothing, and cross a child with
 //!   probability proportional to its surface area, is added to every price, so
