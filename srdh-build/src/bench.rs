@@ -3,7 +3,7 @@
 //! cost, throughput and bake time side by side.
 
 use crate::allhits::AllHits;
-use crate::bake::{srdh_stage, BakeConfig};
+use crate::bake::{bake_timed, srdh_stage, BakeConfig};
 use crate::blob::encode_blob;
 use crate::eval::{count, time_passes, Counts};
 use crate::kernels::oracle_stats;
@@ -396,27 +396,28 @@ pub fn run_bench(
         bvh: all,
         build_s: preprocessing + srdh_all_s,
     });
-    let mut rounds = vec![(sah_s, preprocessing + srdh_all_s, srdh_all_s)];
+    // The report's own stages are the first round; each further one is a
+    // whole SRDH bake, timed stage by stage.
+    let mut srdh_over_sah = vec![srdh_all_s / sah_s];
+    let mut all_over_sah = vec![(preprocessing + srdh_all_s) / sah_s];
+    let round_config = BakeConfig {
+        train_res: config.train_res,
+        train_seed: config.train_seed,
+        ..bake(KernelSet::All)
+    };
     for round in 2..=config.stage_rounds {
         progress.stage(&format!(
             "timing the stages again (round {round} of {})",
             config.stage_rounds
         ));
-        let (sah, sah_s) = timed(|| build_sah(&scene.triangles, &config.srdh.sah));
-        let sah = sah?;
-        let (train, train_s) = timed(|| shadow_rays(scene, &sah.view(), config.train_res, config.train_seed));
-        let (hits, hits_s) = timed(|| AllHits::trace(&sah, &train));
-        let (built, srdh_s) = timed(|| srdh_stage(scene, &sah, &train, &hits, &bake(KernelSet::All)));
-        built?;
-        rounds.push((sah_s, sah_s + train_s + hits_s + srdh_s, srdh_s));
+        let (_, t) = bake_timed(scene, &round_config)?;
+        srdh_over_sah.push(t.final_s / t.sah_s);
+        all_over_sah.push((t.sah_s + t.train_rays_s + t.all_hits_s + t.final_s) / t.sah_s);
     }
-    let over_sah = |part: fn(&(f64, f64, f64)) -> f64| -> Vec<f64> {
-        rounds.iter().map(|round| part(round) / round.0).collect()
-    };
     let stage_ratios = StageRatios {
-        rounds: rounds.len(),
-        srdh_stage: Spread::of(&over_sah(|round| round.2)),
-        all_preprocessing: Spread::of(&over_sah(|round| round.1)),
+        rounds: srdh_over_sah.len(),
+        srdh_stage: Spread::of(&srdh_over_sah),
+        all_preprocessing: Spread::of(&all_over_sah),
     };
     if config.perfect {
         progress.stage("SRDH build on the test rays (perfect information)");
