@@ -20,4 +20,5 @@ pub mod raygen;
 pub mod sah;
 pub mod scene;
 pub mod srdh;
+pub mod stability;
 pub mod tree;

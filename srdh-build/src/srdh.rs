@@ -151,7 +151,7 @@
 //!   −58.1% → −59.0%, sibenik −20.9% → −21.4%, sponza −50.3% → −50.0%, the
 //!   others the same; over the seven training sets of the stability study
 //!   conference −20.3% → −26.8%, sponza −50.8% → −51.7%, crytek_sponza
-//!   −55.8% → −56.4% (spread 5.7 → 10.8 points: −48.1% at 12×12), sibenik
+//!   −55.8% → −56.5% (spread 5.7 → 10.9 points: −48.2% at 12×12), sibenik
 //!   −20.3% → −19.8% (spread 6.3 → 3.6), armadillo −4.4% → −4.0%, bunny
 //!   −6.1% → −6.0%, cornell_box the same; with every top both ways
 //!   conference −27.0%, crytek_sponza −56.8%, sponza −51.5%, sibenik

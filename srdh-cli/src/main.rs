@@ -45,6 +45,13 @@ enum Command {
     Trace(commands::trace::Args),
     /// Compare every method on a scene (cost, throughput, bake time).
     Bench(commands::bench::Args),
+    /// The trained methods' gain across training sets of several sizes: per
+    /// set, mean and spread.
+    ///
+    /// Each pre-render size samples other pixels, so each is another training
+    /// set of about the same size; the test rays, the SAH tree and so the
+    /// baseline stay the same. Costs are exact counts, so a run repeats.
+    Stability(commands::stability::Args),
     /// Describe a blob: nodes, depth, leaf sizes, kernels, bytes.
     Info(commands::info::Args),
     /// Bake, render and trace the embedded demo scene; needs no files.
@@ -61,6 +68,7 @@ fn main() -> ExitCode {
         Command::Rays(args) => commands::rays::run(&args),
         Command::Trace(args) => commands::trace::run(&args),
         Command::Bench(args) => commands::bench::run(&args),
+        Command::Stability(args) => commands::stability::run(&args),
         Command::Info(args) => commands::info::run(&args),
         Command::Demo(args) => commands::demo::run(&args),
     };

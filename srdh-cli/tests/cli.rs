@@ -377,6 +377,10 @@ fn bad_options_and_outputs_are_one_line_errors() {
         &["--stage-rounds", "0 is not in 1..=1000"],
     );
     fails(
+        args!["stability", scene, "--train-res", "4,0"],
+        &["--train-res", "0 is not in 1..=65535"],
+    );
+    fails(
         args!["trace", blob, rays, "--threads", "0"],
         &["--threads", "at least 1"],
     );
@@ -801,5 +805,61 @@ fn bench_writes_its_json_report_and_chart() {
     );
     for method in ["sah-left", "ordered", "srdh-all", "ordered-perfect", "oracle-sah"] {
         assert!(svg.contains(method), "the chart does not name {method}");
+    }
+}
+
+#[test]
+fn stability_reports_each_training_set_as_bench_does_and_their_summary() {
+    let f = Fixture::new();
+    let scene = f.path("scene.toml");
+    let json = f.path("stability.json");
+    let out = ok(args![
+        "stability",
+        scene,
+        "--train-res",
+        "4,6",
+        "--test-res",
+        "8",
+        "--json",
+        json
+    ]);
+    for needle in ["4×4", "6×6", "training rays", "srdh-all", "spread (points)"] {
+        assert!(out.contains(needle), "no {needle:?} in {out}");
+    }
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let sets = report["training_sets"].as_array().unwrap();
+    assert_eq!(sets.len(), 2);
+    let names: Vec<&str> = report["methods"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["ordered", "srdh-lr", "srdh-all"]);
+    // The 6×6 column is what `srdh bench --train-res 6` reports.
+    let bench_json = f.path("bench.json");
+    ok(args![
+        "bench",
+        scene,
+        "--train-res",
+        "6",
+        "--test-res",
+        "8",
+        "--passes",
+        "0",
+        "--no-perfect",
+        "--json",
+        bench_json
+    ]);
+    let bench: serde_json::Value = serde_json::from_slice(&std::fs::read(&bench_json).unwrap()).unwrap();
+    assert_eq!(sets[1]["train_rays"], bench["train_rays"]);
+    for m in report["methods"].as_array().unwrap() {
+        let from_bench = bench["methods"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|b| b["name"] == m["name"])
+            .unwrap();
+        assert_eq!(m["cost_per_ray"][1], from_bench["cost_per_ray"], "{}", m["name"]);
     }
 }

@@ -6,6 +6,7 @@ pub mod chart;
 pub mod demo;
 pub mod info;
 pub mod rays;
+pub mod stability;
 pub mod trace;
 
 use anyhow::{bail, Context};

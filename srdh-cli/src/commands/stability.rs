@@ -1,0 +1,99 @@
+//! `srdh stability`
+
+use super::bake::BuildArgs;
+use super::bench::Spinner;
+use anyhow::Context;
+use srdh_build::bench::BenchConfig;
+use srdh_build::rayfile::read_rays;
+use srdh_build::srdh::KernelSet;
+use srdh_build::stability::{run_stability, StabilityReport};
+use std::path::PathBuf;
+
+/// The trained methods across training sets of several sizes: their cost
+/// against the cheapest fixed-order SAH baseline per set, mean and spread.
+#[derive(clap::Args)]
+pub struct Args {
+    #[command(flatten)]
+    scene: super::SceneArg,
+    /// Resolutions N of the N×N training pre-renders, comma-separated; each
+    /// samples other pixels, so each is another training set.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        num_args = 1..,
+        default_values_t = [12, 14, 15, 16, 17, 18, 20],
+        value_parser = super::resolution()
+    )]
+    train_res: Vec<u32>,
+    /// Resolution N of the N×N test render.
+    #[arg(long, default_value_t = 256, value_parser = super::resolution())]
+    test_res: u32,
+    /// Test on this ray file instead of rendering the test rays.
+    #[arg(long)]
+    test_rays: Option<PathBuf>,
+    /// Rounds of bottom-up kernel re-choice after each build.
+    #[arg(long, default_value_t = BenchConfig::default().kernel_passes)]
+    kernel_passes: usize,
+    /// Also write the report as JSON here.
+    #[arg(long)]
+    json: Option<PathBuf>,
+    #[command(flatten)]
+    build: BuildArgs,
+}
+
+pub fn run(args: &Args) -> anyhow::Result<()> {
+    if let Some(path) = &args.json {
+        super::check_output(path)?;
+    }
+    let scene = args.scene.load()?;
+    let name = args.scene.name();
+    for &res in &args.train_res {
+        super::check_render("--train-res", res, scene.lights.len())?;
+    }
+    if args.test_rays.is_none() {
+        super::check_render("--test-res", args.test_res, scene.lights.len())?;
+    }
+    let config = BenchConfig {
+        test_res: args.test_res,
+        test_rays: args.test_rays.as_deref().map(read_rays).transpose()?,
+        srdh: args.build.srdh_config(KernelSet::All)?,
+        kernel_passes: args.kernel_passes,
+        ..BenchConfig::default()
+    };
+    let report = run_stability(&scene, &name, &config, &args.train_res, &mut Spinner::new())?;
+    print_report(&report);
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string_pretty(&report)?;
+        srdh_build::atomic::write_atomic(path, |w| w.write_all(text.as_bytes()))
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    Ok(())
+}
+
+fn print_report(report: &StabilityReport) {
+    println!(
+        "{}: {} triangles; {} test rays; cost against {} ({:.2} tests per ray), the cheapest fixed-order SAH baseline",
+        report.scene, report.triangles, report.test_rays, report.baseline, report.baseline_cost_per_ray
+    );
+    let width = "training rays".len();
+    let mut header = format!("{:<width$}", "method");
+    let mut rays = format!("{:<width$}", "training rays");
+    for set in &report.training_sets {
+        let size = format!("{0}×{0}", set.train_res);
+        header.push_str(&format!(" {size:>8}"));
+        rays.push_str(&format!(" {:>8}", set.train_rays));
+    }
+    println!("{header} {:>8} {:>15}", "mean", "spread (points)");
+    println!("{rays}");
+    for m in &report.methods {
+        let mut line = format!("{:<width$}", m.name);
+        for v in &m.vs_best_percent {
+            line.push_str(&format!(" {v:>+7.1}%"));
+        }
+        println!(
+            "{line} {:>+7.1}% {:>15.1}",
+            m.mean_vs_best_percent, m.spread_points
+        );
+    }
+    println!("cost = box tests + triangle tests per test ray; negative is better");
+}
