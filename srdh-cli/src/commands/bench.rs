@@ -1,10 +1,8 @@
 //! `srdh bench`
 
 use super::bake::BuildArgs;
-use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 use srdh_build::bench::{run_bench, BenchConfig, BenchReport, Progress};
-use srdh_build::rayfile::read_rays;
 use srdh_build::srdh::KernelSet;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -18,12 +16,8 @@ pub struct Args {
     /// Resolution N of the N×N training pre-render.
     #[arg(long, default_value_t = 16, value_parser = super::resolution())]
     train_res: u32,
-    /// Resolution N of the N×N test render.
-    #[arg(long, default_value_t = 256, value_parser = super::resolution())]
-    test_res: u32,
-    /// Test on this ray file instead of rendering the test rays.
-    #[arg(long)]
-    test_rays: Option<PathBuf>,
+    #[command(flatten)]
+    test: super::TestRaysArgs,
     /// Timed passes per method (median reported).
     #[arg(long, default_value_t = 5)]
     passes: usize,
@@ -83,13 +77,10 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let scene = args.scene.load()?;
     let name = args.scene.name();
     super::check_render("--train-res", args.train_res, scene.lights.len())?;
-    if args.test_rays.is_none() {
-        super::check_render("--test-res", args.test_res, scene.lights.len())?;
-    }
     let config = BenchConfig {
         train_res: args.train_res,
-        test_res: args.test_res,
-        test_rays: args.test_rays.as_deref().map(read_rays).transpose()?,
+        test_res: args.test.test_res,
+        test_rays: args.test.load(scene.lights.len())?,
         srdh: args.build.srdh_config(KernelSet::All)?,
         timed_passes: args.passes,
         kernel_passes: args.kernel_passes,
@@ -100,9 +91,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let report = run_bench(&scene, &name, &config, &mut Spinner::new())?;
     print_report(&report, args.train_res);
     if let Some(path) = &args.json {
-        let text = serde_json::to_string_pretty(&report)?;
-        srdh_build::atomic::write_atomic(path, |w| w.write_all(text.as_bytes()))
-            .with_context(|| format!("cannot write {}", path.display()))?;
+        super::write_json(path, &report)?;
     }
     if let Some(path) = &args.chart {
         super::chart::write_chart(&report, path)?;

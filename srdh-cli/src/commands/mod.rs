@@ -136,6 +136,38 @@ pub fn check_output(path: &Path) -> anyhow::Result<()> {
     }
 }
 
+/// Write `report` as pretty JSON to `path`, whole or not at all.
+pub fn write_json(path: &Path, report: &impl serde::Serialize) -> anyhow::Result<()> {
+    let text = serde_json::to_string_pretty(report)?;
+    srdh_build::atomic::write_atomic(path, |w| w.write_all(text.as_bytes()))
+        .with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// The test rays of `bench` and `stability`: rendered, or read from a file.
+#[derive(clap::Args)]
+pub struct TestRaysArgs {
+    /// Resolution N of the N×N test render.
+    #[arg(long, default_value_t = 256, value_parser = resolution())]
+    pub test_res: u32,
+    /// Test on this ray file instead of rendering the test rays.
+    #[arg(long)]
+    pub test_rays: Option<PathBuf>,
+}
+
+impl TestRaysArgs {
+    /// Check the render's size for a scene of `lights` lights, or read the
+    /// ray file: its rays, or `None` for the render.
+    pub fn load(&self, lights: usize) -> anyhow::Result<Option<Vec<srdh_core::Ray>>> {
+        match &self.test_rays {
+            Some(path) => Ok(Some(srdh_build::rayfile::read_rays(path)?)),
+            None => {
+                check_render("--test-res", self.test_res, lights)?;
+                Ok(None)
+            }
+        }
+    }
+}
+
 /// Map a regular file read-only.
 pub fn map_file(path: &Path) -> anyhow::Result<Mmap> {
     // Look first: opening a FIFO would block, and mapping a directory fails

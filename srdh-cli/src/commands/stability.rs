@@ -2,9 +2,7 @@
 
 use super::bake::BuildArgs;
 use super::bench::Spinner;
-use anyhow::Context;
 use srdh_build::bench::BenchConfig;
-use srdh_build::rayfile::read_rays;
 use srdh_build::srdh::KernelSet;
 use srdh_build::stability::{run_stability, StabilityReport};
 use std::path::PathBuf;
@@ -25,12 +23,8 @@ pub struct Args {
         value_parser = super::resolution()
     )]
     train_res: Vec<u32>,
-    /// Resolution N of the N×N test render.
-    #[arg(long, default_value_t = 256, value_parser = super::resolution())]
-    test_res: u32,
-    /// Test on this ray file instead of rendering the test rays.
-    #[arg(long)]
-    test_rays: Option<PathBuf>,
+    #[command(flatten)]
+    test: super::TestRaysArgs,
     /// Rounds of bottom-up kernel re-choice after each build.
     #[arg(long, default_value_t = BenchConfig::default().kernel_passes)]
     kernel_passes: usize,
@@ -50,12 +44,9 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     for &res in &args.train_res {
         super::check_render("--train-res", res, scene.lights.len())?;
     }
-    if args.test_rays.is_none() {
-        super::check_render("--test-res", args.test_res, scene.lights.len())?;
-    }
     let config = BenchConfig {
-        test_res: args.test_res,
-        test_rays: args.test_rays.as_deref().map(read_rays).transpose()?,
+        test_res: args.test.test_res,
+        test_rays: args.test.load(scene.lights.len())?,
         srdh: args.build.srdh_config(KernelSet::All)?,
         kernel_passes: args.kernel_passes,
         ..BenchConfig::default()
@@ -63,9 +54,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let report = run_stability(&scene, &name, &config, &args.train_res, &mut Spinner::new())?;
     print_report(&report);
     if let Some(path) = &args.json {
-        let text = serde_json::to_string_pretty(&report)?;
-        srdh_build::atomic::write_atomic(path, |w| w.write_all(text.as_bytes()))
-            .with_context(|| format!("cannot write {}", path.display()))?;
+        super::write_json(path, &report)?;
     }
     Ok(())
 }
