@@ -6,6 +6,7 @@
 //! method is a claim about the mean and the spread of such sets.
 
 use crate::bench::{run_bench, BenchConfig, BenchError, Progress};
+use crate::sah::BuildError;
 use crate::scene::Scene;
 use serde::Serialize;
 
@@ -75,7 +76,8 @@ impl Progress for Prefixed<'_> {
 /// is ignored.
 ///
 /// # Errors
-/// What [`run_bench`] reports for any of the training sets.
+/// No resolution to train at, or what [`run_bench`] reports for any of the
+/// training sets.
 pub fn run_stability(
     scene: &Scene,
     scene_name: &str,
@@ -83,6 +85,11 @@ pub fn run_stability(
     train_resolutions: &[u32],
     progress: &mut dyn Progress,
 ) -> Result<StabilityReport, BenchError> {
+    if train_resolutions.is_empty() {
+        return Err(BenchError::Build(BuildError::InvalidConfig(
+            "a stability sweep needs at least one training resolution".to_string(),
+        )));
+    }
     let mut training_sets = Vec::with_capacity(train_resolutions.len());
     let mut costs: Vec<Vec<f64>> = vec![Vec::new(); TRAINED_METHODS.len()];
     let mut baseline: Option<(String, f64)> = None;
@@ -130,7 +137,7 @@ pub fn run_stability(
             MethodSpread {
                 name: (*name).to_owned(),
                 mean_vs_best_percent: vs_best_percent.iter().sum::<f64>() / n,
-                spread_points: if n > 0.0 { high - low } else { 0.0 },
+                spread_points: high - low,
                 vs_best_percent,
                 cost_per_ray,
             }
@@ -203,6 +210,7 @@ mod tests {
             );
             assert!((m.spread_points - (hi - lo)).abs() < 1e-9);
         }
+        assert!(run_stability(&scene, "city", &config, &[], &mut Silent).is_err());
         // Different pixel samples make different training sets.
         let rays: Vec<usize> = report.training_sets.iter().map(|t| t.train_rays).collect();
         assert!(rays.windows(2).all(|w| w[0] < w[1]), "{rays:?}");
