@@ -812,7 +812,7 @@ fn bench_writes_its_json_report_and_chart() {
 fn stability_reports_each_training_set_as_bench_does_and_their_summary() {
     let f = Fixture::new();
     let scene = f.path("scene.toml");
-    let json = f.path("stability.json");
+    let (json, chart) = (f.path("stability.json"), f.path("stability.svg"));
     let out = ok(args![
         "stability",
         scene,
@@ -821,8 +821,18 @@ fn stability_reports_each_training_set_as_bench_does_and_their_summary() {
         "--test-res",
         "8",
         "--json",
-        json
+        json,
+        "--chart",
+        chart
     ]);
+    let svg = std::fs::read_to_string(&chart).unwrap();
+    assert!(
+        svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"),
+        "not an SVG document"
+    );
+    for method in ["ordered", "srdh-lr", "srdh-all"] {
+        assert!(svg.contains(method), "the chart does not name {method}");
+    }
     for needle in ["4×4", "6×6", "training rays", "srdh-all", "spread (points)"] {
         assert!(out.contains(needle), "no {needle:?} in {out}");
     }

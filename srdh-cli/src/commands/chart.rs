@@ -1,9 +1,11 @@
-//! `srdh bench --chart`: what each method costs to bake against what it saves
-//! at trace time, as an SVG.
+//! The SVG charts: `srdh bench --chart`, what each method costs to bake
+//! against what it saves at trace time, and `srdh stability --chart`, how the
+//! trained methods move between training sets.
 
 use anyhow::Context;
 use plotters::prelude::*;
 use srdh_build::bench::BenchReport;
+use srdh_build::stability::StabilityReport;
 use std::path::Path;
 
 /// One point per method that makes a blob: preprocessing seconds (x) against
@@ -78,6 +80,80 @@ pub fn write_chart(report: &BenchReport, path: &Path) -> anyhow::Result<()> {
                 + Circle::new((0, 0), 5, color.filled())
                 + Text::new(label, (8, dy), ("sans-serif", 13))
         }))?;
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK.mix(0.3))
+            .draw()?;
+        root.present()?;
+    }
+    srdh_build::atomic::write_atomic(path, |w| w.write_all(svg.as_bytes()))
+        .with_context(|| format!("cannot write {}", path.display()))
+}
+
+/// `srdh stability --chart`: each trained method's cost against the cheapest
+/// fixed SAH order (y, percent) per training set, by the set's training rays
+/// (x, log scale): how far a method moves between sets of about the same
+/// size, and how it improves with more rays.
+pub fn write_stability_chart(report: &StabilityReport, path: &Path) -> anyhow::Result<()> {
+    let rays: Vec<f64> = report
+        .training_sets
+        .iter()
+        .map(|s| s.train_rays.max(1) as f64)
+        .collect();
+    let (x_min, x_max) = rays
+        .iter()
+        .fold((f64::INFINITY, 0.0_f64), |(lo, hi), &r| (lo.min(r), hi.max(r)));
+    let values = report.methods.iter().flat_map(|m| &m.vs_best_percent).copied();
+    let (y_min, y_max) = values
+        .filter(|v| v.is_finite())
+        .fold((0.0_f64, 0.0_f64), |(lo, hi), v| (lo.min(v), hi.max(v)));
+    let y_pad = ((y_max - y_min) * 0.08).max(1.0);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (900, 560)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let caption = format!(
+            "{}: {} triangles, {} test rays; against {} ({:.2} tests per ray)",
+            report.scene, report.triangles, report.test_rays, report.baseline, report.baseline_cost_per_ray
+        );
+        let mut chart = ChartBuilder::on(&root)
+            .caption(caption, ("sans-serif", 18))
+            .margin(16)
+            .x_label_area_size(44)
+            .y_label_area_size(64)
+            .build_cartesian_2d(
+                ((x_min / 1.3)..(x_max * 1.3)).log_scale(),
+                (y_min - y_pad)..(y_max + y_pad),
+            )?;
+        chart
+            .configure_mesh()
+            .light_line_style(WHITE)
+            .x_desc("training rays (one pre-render each)")
+            .x_label_formatter(&|x| format!("{x:.0}"))
+            .y_desc("cost against the best fixed SAH order, %")
+            .draw()?;
+        chart.draw_series(LineSeries::new(
+            [(x_min / 1.3, 0.0), (x_max * 1.3, 0.0)],
+            BLACK.mix(0.4).stroke_width(1),
+        ))?;
+        let colors = [BLUE, RGBColor(230, 140, 0), RED];
+        for (m, color) in report.methods.iter().zip(colors.iter().cycle()) {
+            let points: Vec<(f64, f64)> = rays
+                .iter()
+                .copied()
+                .zip(m.vs_best_percent.iter().copied())
+                .collect();
+            let style = color.stroke_width(2);
+            chart
+                .draw_series(LineSeries::new(points.iter().copied(), style))?
+                .label(format!(
+                    "{}: mean {:+.1}%, spread {:.1} points",
+                    m.name, m.mean_vs_best_percent, m.spread_points
+                ))
+                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], style));
+            chart.draw_series(points.iter().map(|&p| Circle::new(p, 4, color.filled())))?;
+        }
         chart
             .configure_series_labels()
             .background_style(WHITE.mix(0.8))

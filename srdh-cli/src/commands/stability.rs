@@ -28,6 +28,9 @@ pub struct Args {
     /// Rounds of bottom-up kernel re-choice after each build.
     #[arg(long, default_value_t = BenchConfig::default().kernel_passes)]
     kernel_passes: usize,
+    /// Also draw each method's cost per training set, by its training rays, as an SVG here.
+    #[arg(long, value_name = "SVG")]
+    chart: Option<PathBuf>,
     /// Also write the report as JSON here.
     #[arg(long)]
     json: Option<PathBuf>,
@@ -36,7 +39,7 @@ pub struct Args {
 }
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
-    if let Some(path) = &args.json {
+    for path in args.json.iter().chain(&args.chart) {
         super::check_output(path)?;
     }
     let scene = args.scene.load()?;
@@ -55,6 +58,9 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     print_report(&report);
     if let Some(path) = &args.json {
         super::write_json(path, &report)?;
+    }
+    if let Some(path) = &args.chart {
+        super::chart::write_stability_chart(&report, path)?;
     }
     Ok(())
 }
