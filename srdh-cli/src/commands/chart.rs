@@ -93,22 +93,30 @@ pub fn write_chart(report: &BenchReport, path: &Path) -> anyhow::Result<()> {
 
 /// `srdh stability --chart`: each trained method's cost against the cheapest
 /// fixed SAH order (y, percent) per training set, by the set's training rays
-/// (x, log scale): how far a method moves between sets of about the same
+/// (x, logarithmic): how far a method moves between sets of about the same
 /// size, and how it improves with more rays.
 pub fn write_stability_chart(report: &StabilityReport, path: &Path) -> anyhow::Result<()> {
-    let rays: Vec<f64> = report
+    // x is log2 of the training rays on a linear axis, labelled in rays: the
+    // ticks then fall inside any range, even one short of a power of ten.
+    let xs: Vec<f64> = report
         .training_sets
         .iter()
-        .map(|s| s.train_rays.max(1) as f64)
+        .map(|s| (s.train_rays.max(1) as f64).log2())
         .collect();
-    let (x_min, x_max) = rays
+    let (x_min, x_max) = xs
         .iter()
-        .fold((f64::INFINITY, 0.0_f64), |(lo, hi), &r| (lo.min(r), hi.max(r)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| {
+            (lo.min(x), hi.max(x))
+        });
+    let x_pad = ((x_max - x_min) * 0.06).max(0.25);
+    let (x_lo, x_hi) = (x_min - x_pad, x_max + x_pad);
     let values = report.methods.iter().flat_map(|m| &m.vs_best_percent).copied();
     let (y_min, y_max) = values
         .filter(|v| v.is_finite())
         .fold((0.0_f64, 0.0_f64), |(lo, hi), v| (lo.min(v), hi.max(v)));
-    let y_pad = ((y_max - y_min) * 0.08).max(1.0);
+    let span = (y_max - y_min).max(1.0);
+    // Headroom above the data for the legend.
+    let (y_lo, y_hi) = (y_min - 0.06 * span, y_max + 0.4 * span);
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (900, 560)).into_drawing_area();
@@ -122,24 +130,21 @@ pub fn write_stability_chart(report: &StabilityReport, path: &Path) -> anyhow::R
             .margin(16)
             .x_label_area_size(44)
             .y_label_area_size(64)
-            .build_cartesian_2d(
-                ((x_min / 1.3)..(x_max * 1.3)).log_scale(),
-                (y_min - y_pad)..(y_max + y_pad),
-            )?;
+            .build_cartesian_2d(x_lo..x_hi, y_lo..y_hi)?;
         chart
             .configure_mesh()
             .light_line_style(WHITE)
-            .x_desc("training rays (one pre-render each)")
-            .x_label_formatter(&|x| format!("{x:.0}"))
+            .x_desc("training rays (one pre-render each; logarithmic)")
+            .x_label_formatter(&|x| format!("{:.0}", x.exp2()))
             .y_desc("cost against the best fixed SAH order, %")
             .draw()?;
         chart.draw_series(LineSeries::new(
-            [(x_min / 1.3, 0.0), (x_max * 1.3, 0.0)],
+            [(x_lo, 0.0), (x_hi, 0.0)],
             BLACK.mix(0.4).stroke_width(1),
         ))?;
         let colors = [BLUE, RGBColor(230, 140, 0), RED];
         for (m, color) in report.methods.iter().zip(colors.iter().cycle()) {
-            let points: Vec<(f64, f64)> = rays
+            let points: Vec<(f64, f64)> = xs
                 .iter()
                 .copied()
                 .zip(m.vs_best_percent.iter().copied())
@@ -156,6 +161,7 @@ pub fn write_stability_chart(report: &StabilityReport, path: &Path) -> anyhow::R
         }
         chart
             .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
             .background_style(WHITE.mix(0.8))
             .border_style(BLACK.mix(0.3))
             .draw()?;
