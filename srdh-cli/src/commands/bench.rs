@@ -1,9 +1,7 @@
 //! `srdh bench`
 
-use super::bake::BuildArgs;
 use indicatif::{ProgressBar, ProgressStyle};
 use srdh_build::bench::{run_bench, BenchConfig, BenchReport, Progress};
-use srdh_build::srdh::KernelSet;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -16,8 +14,6 @@ pub struct Args {
     /// Resolution N of the N×N training pre-render.
     #[arg(long, default_value_t = 16, value_parser = super::resolution())]
     train_res: u32,
-    #[command(flatten)]
-    test: super::TestRaysArgs,
     /// Timed passes per method (median reported).
     #[arg(long, default_value_t = 5)]
     passes: usize,
@@ -29,9 +25,6 @@ pub struct Args {
     /// their ratios to the SAH build, each taken within a round.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
     stage_rounds: u32,
-    /// Rounds of bottom-up kernel re-choice after each build.
-    #[arg(long, default_value_t = BenchConfig::default().kernel_passes)]
-    kernel_passes: usize,
     /// Also draw cost per ray against preprocessing time, per method, as an SVG here.
     #[arg(long, value_name = "SVG")]
     chart: Option<PathBuf>,
@@ -39,7 +32,7 @@ pub struct Args {
     #[arg(long)]
     json: Option<PathBuf>,
     #[command(flatten)]
-    build: BuildArgs,
+    eval: super::EvalArgs,
 }
 
 /// A spinner on stderr naming the running stage (hidden when stderr is not a
@@ -79,14 +72,10 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     super::check_render("--train-res", args.train_res, scene.lights.len())?;
     let config = BenchConfig {
         train_res: args.train_res,
-        test_res: args.test.test_res,
-        test_rays: args.test.load(scene.lights.len())?,
-        srdh: args.build.srdh_config(KernelSet::All)?,
         timed_passes: args.passes,
-        kernel_passes: args.kernel_passes,
         perfect: !args.no_perfect,
         stage_rounds: args.stage_rounds as usize,
-        ..BenchConfig::default()
+        ..args.eval.config(scene.lights.len())?
     };
     let report = run_bench(&scene, &name, &config, &mut Spinner::new())?;
     print_report(&report, args.train_res);

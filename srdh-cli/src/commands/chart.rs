@@ -87,8 +87,7 @@ pub fn write_chart(report: &BenchReport, path: &Path) -> anyhow::Result<()> {
             .draw()?;
         root.present()?;
     }
-    srdh_build::atomic::write_atomic(path, |w| w.write_all(svg.as_bytes()))
-        .with_context(|| format!("cannot write {}", path.display()))
+    save(&svg, path)
 }
 
 /// `srdh stability --chart`: each trained method's cost against the cheapest
@@ -167,6 +166,11 @@ pub fn write_stability_chart(report: &StabilityReport, path: &Path) -> anyhow::R
             .draw()?;
         root.present()?;
     }
+    save(&svg, path)
+}
+
+/// Write a finished chart to `path`, whole or not at all.
+fn save(svg: &str, path: &Path) -> anyhow::Result<()> {
     srdh_build::atomic::write_atomic(path, |w| w.write_all(svg.as_bytes()))
         .with_context(|| format!("cannot write {}", path.display()))
 }

@@ -11,8 +11,10 @@ pub mod trace;
 
 use anyhow::{bail, Context};
 use memmap2::Mmap;
+use srdh_build::bench::BenchConfig;
 use srdh_build::procedural::ProceduralSpec;
 use srdh_build::scene::Scene;
+use srdh_build::srdh::KernelSet;
 use std::fs::File;
 use std::path::{Path, PathBuf};
 
@@ -143,28 +145,42 @@ pub fn write_json(path: &Path, report: &impl serde::Serialize) -> anyhow::Result
         .with_context(|| format!("cannot write {}", path.display()))
 }
 
-/// The test rays of `bench` and `stability`: rendered, or read from a file.
+/// What `bench` and `stability` evaluate with: the test rays (rendered, or
+/// read from a file), the kernel re-choice and the build parameters.
 #[derive(clap::Args)]
-pub struct TestRaysArgs {
+pub struct EvalArgs {
     /// Resolution N of the N×N test render.
     #[arg(long, default_value_t = 256, value_parser = resolution())]
     pub test_res: u32,
     /// Test on this ray file instead of rendering the test rays.
     #[arg(long)]
     pub test_rays: Option<PathBuf>,
+    /// Rounds of bottom-up kernel re-choice after each build.
+    #[arg(long, default_value_t = BenchConfig::default().kernel_passes)]
+    pub kernel_passes: usize,
+    #[command(flatten)]
+    pub build: bake::BuildArgs,
 }
 
-impl TestRaysArgs {
-    /// Check the render's size for a scene of `lights` lights, or read the
-    /// ray file: its rays, or `None` for the render.
-    pub fn load(&self, lights: usize) -> anyhow::Result<Option<Vec<srdh_core::Ray>>> {
-        match &self.test_rays {
-            Some(path) => Ok(Some(srdh_build::rayfile::read_rays(path)?)),
+impl EvalArgs {
+    /// The benchmark configuration for a scene of `lights` lights: its test
+    /// rays read, or the render's size checked; the rest as
+    /// [`BenchConfig::default`].
+    pub fn config(&self, lights: usize) -> anyhow::Result<BenchConfig> {
+        let test_rays = match &self.test_rays {
+            Some(path) => Some(srdh_build::rayfile::read_rays(path)?),
             None => {
                 check_render("--test-res", self.test_res, lights)?;
-                Ok(None)
+                None
             }
-        }
+        };
+        Ok(BenchConfig {
+            test_res: self.test_res,
+            test_rays,
+            srdh: self.build.srdh_config(KernelSet::All)?,
+            kernel_passes: self.kernel_passes,
+            ..BenchConfig::default()
+        })
     }
 }
 

@@ -1,9 +1,6 @@
 //! `srdh stability`
 
-use super::bake::BuildArgs;
 use super::bench::Spinner;
-use srdh_build::bench::BenchConfig;
-use srdh_build::srdh::KernelSet;
 use srdh_build::stability::{run_stability, StabilityReport};
 use std::path::PathBuf;
 
@@ -23,11 +20,6 @@ pub struct Args {
         value_parser = super::resolution()
     )]
     train_res: Vec<u32>,
-    #[command(flatten)]
-    test: super::TestRaysArgs,
-    /// Rounds of bottom-up kernel re-choice after each build.
-    #[arg(long, default_value_t = BenchConfig::default().kernel_passes)]
-    kernel_passes: usize,
     /// Also draw each method's cost per training set, by its training rays, as an SVG here.
     #[arg(long, value_name = "SVG")]
     chart: Option<PathBuf>,
@@ -35,7 +27,7 @@ pub struct Args {
     #[arg(long)]
     json: Option<PathBuf>,
     #[command(flatten)]
-    build: BuildArgs,
+    eval: super::EvalArgs,
 }
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
@@ -47,13 +39,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     for &res in &args.train_res {
         super::check_render("--train-res", res, scene.lights.len())?;
     }
-    let config = BenchConfig {
-        test_res: args.test.test_res,
-        test_rays: args.test.load(scene.lights.len())?,
-        srdh: args.build.srdh_config(KernelSet::All)?,
-        kernel_passes: args.kernel_passes,
-        ..BenchConfig::default()
-    };
+    let config = args.eval.config(scene.lights.len())?;
     let report = run_stability(&scene, &name, &config, &args.train_res, &mut Spinner::new())?;
     print_report(&report);
     if let Some(path) = &args.json {
