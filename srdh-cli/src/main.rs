@@ -49,8 +49,10 @@ enum Command {
     /// set, mean and spread.
     ///
     /// Each pre-render size samples other pixels, so each is another training
-    /// set of about the same size; the test rays, the SAH tree and so the
-    /// baseline stay the same. Costs are exact counts, so a run repeats.
+    /// set: nearby sizes (the default) show how far one draw lands from the
+    /// next, wide ones (`--train-res 16,32,64,128`) how the methods improve
+    /// with more rays. The test rays, the SAH tree and so the baseline stay
+    /// the same. Costs are exact counts, so a run repeats.
     Stability(commands::stability::Args),
     /// Describe a blob: nodes, depth, leaf sizes, kernels, bytes.
     Info(commands::info::Args),
