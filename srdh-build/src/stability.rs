@@ -5,7 +5,7 @@
 //! scatters over 10.9 points between 12×12 and 20×20), so a claim about a
 //! method is a claim about the mean and the spread of such sets.
 
-use crate::bench::{run_bench, BenchConfig, BenchError, Progress};
+use crate::bench::{run_bench, BenchConfig, BenchError, Progress, Spread};
 use crate::sah::BuildError;
 use crate::scene::Scene;
 use serde::Serialize;
@@ -93,7 +93,7 @@ pub fn run_stability(
     let mut training_sets = Vec::with_capacity(train_resolutions.len());
     let mut costs: Vec<Vec<f64>> = vec![Vec::new(); TRAINED_METHODS.len()];
     let mut baseline: Option<(String, f64)> = None;
-    let (mut triangles, mut test_rays) = (scene.triangles.len(), 0);
+    let mut test_rays = 0;
     for &train_res in train_resolutions {
         let run = BenchConfig {
             train_res,
@@ -107,7 +107,7 @@ pub fn run_stability(
             prefix: format!("{train_res}×{train_res}"),
         };
         let report = run_bench(scene, scene_name, &run, &mut prefixed)?;
-        (triangles, test_rays) = (report.triangles, report.test_rays);
+        test_rays = report.test_rays;
         if baseline.is_none() {
             baseline = report.best_fixed_sah().map(|m| (m.name.clone(), m.cost_per_ray));
         }
@@ -128,16 +128,11 @@ pub fn run_stability(
                 .iter()
                 .map(|c| 100.0 * (c / baseline_cost_per_ray - 1.0))
                 .collect();
-            let n = vs_best_percent.len() as f64;
-            let (low, high) = vs_best_percent
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &v| {
-                    (lo.min(v), hi.max(v))
-                });
+            let range = Spread::of(&vs_best_percent);
             MethodSpread {
                 name: (*name).to_owned(),
-                mean_vs_best_percent: vs_best_percent.iter().sum::<f64>() / n,
-                spread_points: high - low,
+                mean_vs_best_percent: vs_best_percent.iter().sum::<f64>() / vs_best_percent.len() as f64,
+                spread_points: range.max - range.min,
                 vs_best_percent,
                 cost_per_ray,
             }
@@ -145,7 +140,7 @@ pub fn run_stability(
         .collect();
     Ok(StabilityReport {
         scene: scene_name.to_owned(),
-        triangles,
+        triangles: scene.triangles.len(),
         test_rays,
         baseline,
         baseline_cost_per_ray,

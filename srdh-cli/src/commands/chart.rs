@@ -2,7 +2,6 @@
 //! against what it saves at trace time, and `srdh stability --chart`, how the
 //! trained methods move between training sets.
 
-use anyhow::Context;
 use plotters::prelude::*;
 use srdh_build::bench::BenchReport;
 use srdh_build::stability::StabilityReport;
@@ -87,7 +86,7 @@ pub fn write_chart(report: &BenchReport, path: &Path) -> anyhow::Result<()> {
             .draw()?;
         root.present()?;
     }
-    save(&svg, path)
+    super::write_text(path, &svg)
 }
 
 /// `srdh stability --chart`: each trained method's cost against the cheapest
@@ -166,11 +165,5 @@ pub fn write_stability_chart(report: &StabilityReport, path: &Path) -> anyhow::R
             .draw()?;
         root.present()?;
     }
-    save(&svg, path)
-}
-
-/// Write a finished chart to `path`, whole or not at all.
-fn save(svg: &str, path: &Path) -> anyhow::Result<()> {
-    srdh_build::atomic::write_atomic(path, |w| w.write_all(svg.as_bytes()))
-        .with_context(|| format!("cannot write {}", path.display()))
+    super::write_text(path, &svg)
 }

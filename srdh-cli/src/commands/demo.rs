@@ -38,8 +38,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         write_atomic(&obj, |mut w| write_obj(&scene.triangles, &mut w))
             .with_context(|| format!("cannot write {}", obj.display()))?;
         let toml = dir.join("scene.toml");
-        write_atomic(&toml, |w| w.write_all(demo_scene_toml("demo.obj").as_bytes()))
-            .with_context(|| format!("cannot write {}", toml.display()))?;
+        super::write_text(&toml, &demo_scene_toml("demo.obj"))?;
         println!("wrote {} and {}", obj.display(), toml.display());
         return Ok(());
     }

@@ -140,7 +140,11 @@ pub fn check_output(path: &Path) -> anyhow::Result<()> {
 
 /// Write `report` as pretty JSON to `path`, whole or not at all.
 pub fn write_json(path: &Path, report: &impl serde::Serialize) -> anyhow::Result<()> {
-    let text = serde_json::to_string_pretty(report)?;
+    write_text(path, &serde_json::to_string_pretty(report)?)
+}
+
+/// Write `text` to `path`, whole or not at all.
+pub fn write_text(path: &Path, text: &str) -> anyhow::Result<()> {
     srdh_build::atomic::write_atomic(path, |w| w.write_all(text.as_bytes()))
         .with_context(|| format!("cannot write {}", path.display()))
 }
