@@ -2,11 +2,11 @@
 //! the benchmark composes stage by stage.
 
 use crate::allhits::AllHits;
-use crate::kernels::{choose_kernels, Costs};
+use crate::kernels::{choose_kernels, model_costs, Costs};
 use crate::raygen::shadow_rays;
 use crate::sah::{build_sah, BuildError};
 use crate::scene::Scene;
-use crate::srdh::{build_srdh_reported, KernelSet, SrdhConfig, TopChoice};
+use crate::srdh::{build_srdh_reported, KernelSet, SrdhConfig, TopChoice, TopKernels};
 use crate::tree::Bvh;
 use srdh_core::Ray;
 use std::time::Instant;
@@ -84,7 +84,9 @@ pub fn ordered(sah: &Bvh, rays: &[Ray], hits: &AllHits, config: &BakeConfig) -> 
 /// Stage 3: the SRDH build from `rays` and their hits in the stage-1 tree,
 /// then the bottom-up kernel re-choice on the finished tree (the hits name
 /// input triangles, so the stage-1 record serves the new tree as well).
-/// Also says which hit price the build kept.
+/// With [`TopKernels::Both`] and the `all` kernels, a second tree is shaped
+/// with `lr` (in parallel) and the one whose training rays cost less after
+/// the re-choice is kept. Also says which tree top the build kept.
 ///
 /// # Errors
 /// What [`build_srdh`](crate::srdh::build_srdh) rejects.
@@ -95,21 +97,37 @@ pub fn srdh_stage(
     hits: &AllHits,
     config: &BakeConfig,
 ) -> Result<(Bvh, TopChoice), BuildError> {
-    let srdh = SrdhConfig {
-        kernels: config.kernels,
-        ..config.srdh
+    let shaped_with = |kernels: KernelSet| {
+        let srdh = SrdhConfig {
+            kernels,
+            ..config.srdh
+        };
+        let (mut bvh, choice) = build_srdh_reported(&scene.triangles, sah, rays, hits, &srdh)?;
+        if config.kernel_passes > 0 {
+            choose_kernels(
+                &mut bvh,
+                rays,
+                hits,
+                config.kernels,
+                config.costs(),
+                config.kernel_passes,
+            );
+        }
+        Ok::<_, BuildError>((bvh, choice))
     };
-    let (mut bvh, choice) = build_srdh_reported(&scene.triangles, sah, rays, hits, &srdh)?;
-    if config.kernel_passes > 0 {
-        choose_kernels(
-            &mut bvh,
-            rays,
-            hits,
-            config.kernels,
-            config.costs(),
-            config.kernel_passes,
-        );
+    if config.kernels == KernelSet::Lr || config.srdh.top_kernels == TopKernels::Same {
+        return shaped_with(config.kernels);
     }
+    let (all, lr) = rayon::join(|| shaped_with(KernelSet::All), || shaped_with(KernelSet::Lr));
+    let training_cost = |bvh: &Bvh| model_costs(bvh, rays, hits, config.costs()).iter().sum::<f64>();
+    let by_kernel_set = [(all?, KernelSet::All), (lr?, KernelSet::Lr)]
+        .map(|((bvh, choice), set)| (training_cost(&bvh), bvh, choice, set));
+    let costs = by_kernel_set.each_ref().map(|(cost, _, _, set)| (*set, *cost));
+    // The first of equals: the tree shaped with `all`.
+    let [all, lr] = by_kernel_set;
+    let (_, bvh, mut choice, set) = if lr.0 < all.0 { lr } else { all };
+    choice.shaped_with = set;
+    choice.by_kernel_set = costs.to_vec();
     Ok((bvh, choice))
 }
 
@@ -179,6 +197,83 @@ mod tests {
     use super::*;
     use crate::scene::{Camera, Light};
     use srdh_core::Triangle;
+
+    /// With both shapings the stage keeps, of the tree shaped with `all` and
+    /// the one shaped with `lr` (both with kernels re-chosen from all four),
+    /// the one whose training rays cost less, and reports both costs.
+    #[test]
+    fn both_shapings_keep_the_tree_the_training_rays_find_cheaper() {
+        let mut kept_lr = 0;
+        for seed in 0..6 {
+            let scene = crate::procedural::city(3000, seed);
+            let config = BakeConfig {
+                train_res: 8,
+                ..BakeConfig::default()
+            };
+            let sah = build_sah(&scene.triangles, &config.srdh.sah).unwrap();
+            let rays = shadow_rays(&scene, &sah.view(), config.train_res, config.train_seed);
+            let hits = AllHits::trace(&sah, &rays);
+            let training_cost =
+                |bvh: &Bvh| model_costs(bvh, &rays, &hits, config.costs()).iter().sum::<f64>();
+            let shaped = |kernels: KernelSet| {
+                let srdh = SrdhConfig {
+                    kernels,
+                    ..config.srdh
+                };
+                let mut bvh = crate::srdh::build_srdh(&scene.triangles, &sah, &rays, &hits, &srdh).unwrap();
+                choose_kernels(
+                    &mut bvh,
+                    &rays,
+                    &hits,
+                    KernelSet::All,
+                    config.costs(),
+                    config.kernel_passes,
+                );
+                bvh
+            };
+            let (by_all, by_lr) = (shaped(KernelSet::All), shaped(KernelSet::Lr));
+            let both = BakeConfig {
+                srdh: SrdhConfig {
+                    top_kernels: TopKernels::Both,
+                    ..config.srdh
+                },
+                ..config
+            };
+            let (bvh, choice) = srdh_stage(&scene, &sah, &rays, &hits, &both).unwrap();
+            let costs = [training_cost(&by_all), training_cost(&by_lr)];
+            assert_eq!(
+                choice.by_kernel_set,
+                vec![(KernelSet::All, costs[0]), (KernelSet::Lr, costs[1])],
+                "seed {seed}"
+            );
+            let expected = if costs[1] < costs[0] {
+                (&by_lr, KernelSet::Lr)
+            } else {
+                (&by_all, KernelSet::All)
+            };
+            assert_eq!(choice.shaped_with, expected.1, "seed {seed}");
+            assert!(
+                bvh.nodes() == expected.0.nodes(),
+                "seed {seed}: not the cheaper tree"
+            );
+            assert_eq!(bvh.source_index(), expected.0.source_index(), "seed {seed}");
+            kept_lr += usize::from(expected.1 == KernelSet::Lr);
+            // The default and the `lr` kernels shape one tree.
+            let (same, choice) = srdh_stage(&scene, &sah, &rays, &hits, &config).unwrap();
+            assert!(same.nodes() == by_all.nodes() && choice.by_kernel_set.is_empty());
+            let lr_only = BakeConfig {
+                kernels: KernelSet::Lr,
+                ..both
+            };
+            let (_, choice) = srdh_stage(&scene, &sah, &rays, &hits, &lr_only).unwrap();
+            assert!(choice.by_kernel_set.is_empty() && choice.shaped_with == KernelSet::Lr);
+        }
+        // The seeds are chosen so that each shaping wins somewhere.
+        assert!(
+            (1..6).contains(&kept_lr),
+            "the lr-shaped tree was kept {kept_lr} times of 6"
+        );
+    }
 
     #[test]
     fn every_method_bakes_empty_and_degenerate_scenes() {

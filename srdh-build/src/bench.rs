@@ -10,7 +10,7 @@ use crate::kernels::oracle_stats;
 use crate::raygen::shadow_rays;
 use crate::sah::{build_sah, BuildError};
 use crate::scene::Scene;
-use crate::srdh::{KernelSet, SrdhConfig};
+use crate::srdh::{KernelSet, SrdhConfig, TopKernels};
 use crate::tree::Bvh;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -165,6 +165,17 @@ pub struct KeptEstimates {
     pub srdh_perfect: Option<&'static str>,
 }
 
+/// The kernel set each SRDH build with the `all` kernels kept its tree
+/// shaped with, `"all"` or `"lr"`, when both were tried
+/// ([`crate::srdh::TopKernels::Both`]).
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct KeptShapings {
+    /// `srdh-all`.
+    pub srdh_all: &'static str,
+    /// `srdh-perfect`, when it was built.
+    pub srdh_perfect: Option<&'static str>,
+}
+
 /// One method's results on the test rays.
 #[derive(Clone, Debug, Serialize)]
 pub struct MethodResult {
@@ -214,6 +225,9 @@ pub struct BenchReport {
     /// The estimate each SRDH build's kept top was shaped by; `None` where
     /// only one-level tops were shaped (`two_level_levels` 0).
     pub estimates_kept: Option<KeptEstimates>,
+    /// The kernel set each SRDH build with the `all` kernels was shaped
+    /// with; `None` unless both were tried.
+    pub shapings_kept: Option<KeptShapings>,
 }
 
 impl BenchReport {
@@ -372,6 +386,7 @@ pub fn run_bench(
     let mut kept = KeptHitExponents::default();
     let mut kept_axes = KeptKernelAxes::default();
     let mut kept_estimates = KeptEstimates::default();
+    let mut kept_shapings = KeptShapings::default();
     let srdh = |rays: &[Ray], hits: &AllHits, set: KernelSet| srdh_stage(scene, &sah, rays, hits, &bake(set));
     progress.stage("SRDH build (lr kernels)");
     let (lr, srdh_lr_s) = timed(|| srdh(&train, &hits, KernelSet::Lr));
@@ -391,6 +406,7 @@ pub fn run_bench(
     kept.srdh_all = choice.kept.hit_exponent;
     kept_axes.srdh_all = choice.kernel_axes_name();
     kept_estimates.srdh_all = choice.estimate_name();
+    kept_shapings.srdh_all = choice.shaped_with.name();
     candidates.push(Candidate {
         name: "srdh-all",
         bvh: all,
@@ -427,6 +443,7 @@ pub fn run_bench(
         kept.srdh_perfect = Some(choice.kept.hit_exponent);
         kept_axes.srdh_perfect = Some(choice.kernel_axes_name());
         kept_estimates.srdh_perfect = Some(choice.estimate_name());
+        kept_shapings.srdh_perfect = Some(choice.shaped_with.name());
         candidates.push(Candidate {
             name: "srdh-perfect",
             bvh: perfect,
@@ -495,6 +512,7 @@ pub fn run_bench(
         hit_exponents_kept: kept,
         kernel_axes_kept: kept_axes,
         estimates_kept: (config.srdh.two_level_levels > 0).then_some(kept_estimates),
+        shapings_kept: (config.srdh.top_kernels == TopKernels::Both).then_some(kept_shapings),
     })
 }
 

@@ -196,6 +196,15 @@ pub enum KernelSet {
 }
 
 impl KernelSet {
+    /// `"lr"` or `"all"`, as the command line spells it.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            KernelSet::Lr => "lr",
+            KernelSet::All => "all",
+        }
+    }
+
     /// The kernels of the set.
     #[must_use]
     pub fn kernels(self) -> &'static [Kernel] {
@@ -265,6 +274,30 @@ pub struct SrdhConfig {
     pub two_level_levels: usize,
     /// Which tops the two-level estimate shapes.
     pub two_level_tops: TwoLevelTops,
+    /// Which kernel sets shape a tree with [`KernelSet::All`]
+    /// ([`crate::bake::srdh_stage`]).
+    pub top_kernels: TopKernels,
+}
+
+/// The kernel sets an SRDH tree with [`KernelSet::All`] is shaped with.
+///
+/// The kernel re-choice on the finished tree reads the ray's direction on
+/// any axis whichever set shaped it, so a tree shaped with `lr` may end the
+/// cheaper one: with few rays at a node the richer set fits partitions to
+/// the few rays' headings. On the shared scenes and the demo, over the
+/// README's seven training sets (12×12 to 20×20), 19 of the 56 builds kept
+/// the `lr`-shaped tree, 18 of them cheaper for the test rays than the
+/// `all`-shaped one (by up to 4.54 tests per ray) and one dearer (by 0.09).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TopKernels {
+    /// The tree is shaped with the kernels it is built for.
+    Same,
+    /// With [`KernelSet::All`], a second tree is shaped with
+    /// [`KernelSet::Lr`] (its kernels then re-chosen from all four), and the
+    /// tree whose training rays cost less after the re-choice kept, the
+    /// first of equals being the one shaped with `all`: twice the SRDH
+    /// stage's work.
+    Both,
 }
 
 /// Which tree tops [`SrdhConfig::two_level_levels`] applies to.
@@ -454,6 +487,7 @@ impl Default for SrdhConfig {
             look_ahead: LookAhead::DEFAULT,
             two_level_levels: 3,
             two_level_tops: TwoLevelTops::BelowOne,
+            top_kernels: TopKernels::Same,
         }
     }
 }
@@ -569,6 +603,12 @@ pub struct TopChoice {
     /// kernels), in the order that breaks ties: by exponent, then split axis
     /// before any axis, then the one-level estimate before the two-level one.
     pub shaped: Vec<(TopVariant, f64)>,
+    /// The kernel set the kept tree was shaped with.
+    pub shaped_with: KernelSet,
+    /// With [`TopKernels::Both`], each kernel set's tree and the box and
+    /// triangle tests of the training rays on it after the kernel re-choice
+    /// (`all` first); empty otherwise.
+    pub by_kernel_set: Vec<(KernelSet, f64)>,
 }
 
 impl TopChoice {
@@ -732,7 +772,12 @@ pub fn build_srdh_reported(
             "no hit exponent to build with".to_string(),
         ));
     };
-    let choice = TopChoice { kept, shaped };
+    let choice = TopChoice {
+        kept,
+        shaped,
+        shaped_with: config.kernels,
+        by_kernel_set: Vec::new(),
+    };
     let root = top
         .root
         .take()

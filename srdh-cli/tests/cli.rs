@@ -325,6 +325,10 @@ fn bad_options_and_outputs_are_one_line_errors() {
         &["--two-level-tops", "'some'", "below-one, all, both"],
     );
     fails(
+        args!["bake", scene, "-o", x, "--top-kernels", "lr"],
+        &["--top-kernels", "'lr'", "same, both"],
+    );
+    fails(
         args!["bake", scene, "-o", x, "--bins", "1"],
         &["bins is 1", "2 to 256"],
     );
@@ -647,6 +651,65 @@ fn second_sets_of_tops_bake_the_brute_force_answers_and_say_what_was_shaped() {
         ok(args!["trace", blob, rays, "-o", occ]);
         assert_eq!(std::fs::read(&occ).unwrap(), expected, "{flag}");
     }
+}
+
+#[test]
+fn both_shapings_bake_the_brute_force_answers_and_keep_the_cheaper() {
+    let f = Fixture::new();
+    let scene = f.path("scene.toml");
+    let rays = f.path("eval.rays");
+    ok(args!["rays", scene, "--res", "24", "-o", rays]);
+    let expected = brute_force(&scene, &rays);
+    let blob = f.path("both.srdh");
+    let out = ok(args![
+        "bake",
+        scene,
+        "-o",
+        blob,
+        "--top-kernels",
+        "both",
+        "--train-res",
+        "8"
+    ]);
+    // `; shaped with K (tests per training ray after the kernel re-choice: all A, lr B)`
+    let (kept, costs) = out
+        .split_once("; shaped with ")
+        .and_then(|(_, rest)| rest.split_once(" (tests per training ray after the kernel re-choice: "))
+        .and_then(|(kept, rest)| Some((kept, rest.split_once(')')?.0)))
+        .unwrap_or_else(|| panic!("{out}"));
+    let costs: Vec<(&str, f64)> = costs
+        .split(", ")
+        .map(|tree| {
+            let (name, cost) = tree.split_once(' ').unwrap_or_else(|| panic!("{tree}"));
+            (name, cost.parse().unwrap_or_else(|_| panic!("{tree}")))
+        })
+        .collect();
+    assert_eq!(
+        costs.iter().map(|&(n, _)| n).collect::<Vec<_>>(),
+        ["all", "lr"],
+        "{out}"
+    );
+    // Printed to two decimals: the kept tree is never the dearer by more.
+    let cost_of = |name: &str| costs.iter().find(|&&(n, _)| n == name).unwrap().1;
+    let other = if kept == "all" { "lr" } else { "all" };
+    assert!(cost_of(kept) <= cost_of(other) + 0.005, "{out}");
+    let occ = f.path("both.occ");
+    ok(args!["trace", blob, rays, "-o", occ]);
+    assert_eq!(std::fs::read(&occ).unwrap(), expected);
+    // With the `lr` kernels there is one shaping, and nothing to say of it.
+    let out = ok(args![
+        "bake",
+        scene,
+        "-o",
+        blob,
+        "--top-kernels",
+        "both",
+        "--kernels",
+        "lr",
+        "--train-res",
+        "8"
+    ]);
+    assert!(!out.contains("shaped with"), "{out}");
 }
 
 #[test]

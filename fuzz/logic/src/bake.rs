@@ -9,7 +9,7 @@ use srdh_build::blob::encode_blob;
 use srdh_build::sah::{build_sah, BuildError, SahConfig, MAX_BINS};
 use srdh_build::scene::{Camera, Light, Scene};
 use srdh_build::srdh::{
-    build_srdh, CostModel, KernelAxes, KernelSet, LeafRule, LookAhead, SrdhConfig, TwoLevelTops,
+    build_srdh, CostModel, KernelAxes, KernelSet, LeafRule, LookAhead, SrdhConfig, TopKernels, TwoLevelTops,
 };
 use srdh_build::tree::Bvh;
 use srdh_core::{BvhView, Kernel, PreparedRay, Ray, Triangle, MAX_DEPTH, MAX_LEAF_TRIANGLES};
@@ -128,7 +128,9 @@ pub mod flags {
 /// scale (bits 0–2 of `scale`; bits 3–4, modulo 3, pick the SRDH build's
 /// kernel axes: split, any, both; bits 5–6 its two-level estimate's levels,
 /// bit 7 the tops it shapes: those below exponent 1, or every top both ways);
-/// the first `train % (rays + 1)` rays train the SRDH build. `look` sets the
+/// the first `(train & 0x7f) % (rays + 1)` rays train the SRDH build, and
+/// bit 7 of `train` has it shaped with both kernel sets
+/// ([`srdh_build::srdh::TopKernels::Both`]). `look` sets the
 /// SRDH build's look-ahead: bits 0–2 its candidates minus one, bits 3–7 its
 /// least share of the rays, in 31ths (its largest node is the default, 64).
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
@@ -299,6 +301,11 @@ impl BakeCase {
             } else {
                 TwoLevelTops::BelowOne
             },
+            top_kernels: if self.train & 0x80 != 0 {
+                TopKernels::Both
+            } else {
+                TopKernels::Same
+            },
             look_ahead: LookAhead {
                 candidates: 1 + usize::from(self.look & 0b111),
                 min_ray_share: f64::from(self.look >> 3) / 31.0,
@@ -386,7 +393,7 @@ pub fn bake(data: &[u8]) {
     };
     check_tree(&sah, &soup, &rays);
 
-    let train = &rays[..usize::from(case.train) % (rays.len() + 1)];
+    let train = &rays[..usize::from(case.train & 0x7f) % (rays.len() + 1)];
     let hits = AllHits::trace(&sah, train);
     assert_eq!(hits.ray_count(), train.len());
     for (i, ray) in train.iter().enumerate() {

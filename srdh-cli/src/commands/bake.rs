@@ -8,7 +8,7 @@ use srdh_build::bake::{bake_timed, BakeConfig, Method};
 use srdh_build::blob::{check_fits, write_blob};
 use srdh_build::sah::SahConfig;
 use srdh_build::srdh::{
-    CostModel, HitExponents, KernelAxes, KernelSet, LeafRule, LookAhead, SrdhConfig, TwoLevelTops,
+    CostModel, HitExponents, KernelAxes, KernelSet, LeafRule, LookAhead, SrdhConfig, TopKernels, TwoLevelTops,
 };
 use srdh_core::Kernel;
 use std::path::PathBuf;
@@ -133,6 +133,19 @@ pub struct BuildArgs {
     /// Which SRDH tree tops the two-level estimate shapes.
     #[arg(long, value_enum, default_value_t = TwoLevelTopsArg::BelowOne)]
     pub two_level_tops: TwoLevelTopsArg,
+    /// Which kernel sets shape an SRDH tree with `--kernels all`.
+    #[arg(long, value_enum, default_value_t = TopKernelsArg::Same)]
+    pub top_kernels: TopKernelsArg,
+}
+
+/// Which kernel sets shape an SRDH tree with `--kernels all`.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum TopKernelsArg {
+    /// The four kernels it is built for.
+    Same,
+    /// A second tree shaped with `lr` (its kernels then re-chosen from all
+    /// four); the training rays keep the cheaper. Twice the SRDH stage's work.
+    Both,
 }
 
 /// Which SRDH tree tops the two-level estimate shapes.
@@ -211,6 +224,10 @@ impl BuildArgs {
             look_ahead: LookAhead {
                 candidates: self.look_ahead as usize,
                 ..LookAhead::DEFAULT
+            },
+            top_kernels: match self.top_kernels {
+                TopKernelsArg::Same => TopKernels::Same,
+                TopKernelsArg::Both => TopKernels::Both,
             },
             two_level_levels: self.two_level_estimate as usize,
             two_level_tops: match self.two_level_tops {
@@ -337,6 +354,18 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
                 choice.kept,
                 shaped.join(", ")
             ));
+            if !choice.by_kernel_set.is_empty() {
+                let trees: Vec<String> = choice
+                    .by_kernel_set
+                    .iter()
+                    .map(|(set, cost)| format!("{} {:.2}", set.name(), cost * per_ray))
+                    .collect();
+                stages.push_str(&format!(
+                    "; shaped with {} (tests per training ray after the kernel re-choice: {})",
+                    choice.shaped_with.name(),
+                    trees.join(", ")
+                ));
+            }
         }
     }
     println!("{stages}");

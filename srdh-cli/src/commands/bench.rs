@@ -175,5 +175,13 @@ pub fn print_report(report: &BenchReport, train_res: u32) {
                 .map_or(String::new(), |e| format!(", srdh-perfect {e}"))
         );
     }
+    if let Some(kept) = &report.shapings_kept {
+        println!(
+            "shaped with: srdh-all {}{}",
+            kept.srdh_all,
+            kept.srdh_perfect
+                .map_or(String::new(), |k| format!(", srdh-perfect {k}"))
+        );
+    }
     println!("cost = box tests + triangle tests per ray; \"vs best\" compares with the cheapest fixed-order SAH baseline");
 }
