@@ -54,6 +54,14 @@ impl Default for BakeConfig {
 }
 
 impl BakeConfig {
+    /// Re-choose `bvh`'s kernels from `rays` (whose hits are `hits`) with
+    /// this configuration's kernels, costs and passes (none: unchanged).
+    fn choose_kernels(&self, bvh: &mut Bvh, rays: &[Ray], hits: &AllHits) {
+        if self.kernel_passes > 0 {
+            choose_kernels(bvh, rays, hits, self.kernels, self.costs(), self.kernel_passes);
+        }
+    }
+
     /// The cost constants of the kernel choice, from the build's.
     #[must_use]
     pub fn costs(&self) -> Costs {
@@ -70,14 +78,7 @@ impl BakeConfig {
 pub fn ordered(sah: &Bvh, rays: &[Ray], hits: &AllHits, config: &BakeConfig) -> Bvh {
     let mut bvh = sah.clone();
     bvh.order_leaves_by_hits(hits);
-    choose_kernels(
-        &mut bvh,
-        rays,
-        hits,
-        config.kernels,
-        config.costs(),
-        config.kernel_passes,
-    );
+    config.choose_kernels(&mut bvh, rays, hits);
     bvh
 }
 
@@ -103,16 +104,7 @@ pub fn srdh_stage(
             ..config.srdh
         };
         let (mut bvh, choice) = build_srdh_reported(&scene.triangles, sah, rays, hits, &srdh)?;
-        if config.kernel_passes > 0 {
-            choose_kernels(
-                &mut bvh,
-                rays,
-                hits,
-                config.kernels,
-                config.costs(),
-                config.kernel_passes,
-            );
-        }
+        config.choose_kernels(&mut bvh, rays, hits);
         Ok::<_, BuildError>((bvh, choice))
     };
     if config.kernels == KernelSet::Lr || config.srdh.top_kernels == TopKernels::Same {
