@@ -869,6 +869,41 @@ fn bench_writes_its_json_report_and_chart() {
     for method in ["sah-left", "ordered", "srdh-all", "ordered-perfect", "oracle-sah"] {
         assert!(svg.contains(method), "the chart does not name {method}");
     }
+    // Only a bench that shaped with both kernel sets says which it kept.
+    assert!(
+        report["shapings_kept"].is_null() && !out.contains("shaped with"),
+        "{out}"
+    );
+    let out = ok(args![
+        "bench",
+        scene,
+        "--train-res",
+        "4",
+        "--test-res",
+        "8",
+        "--passes",
+        "0",
+        "--stage-rounds",
+        "1",
+        "--top-kernels",
+        "both",
+        "--json",
+        json
+    ]);
+    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    for build in ["srdh_all", "srdh_perfect"] {
+        let kept = &report["shapings_kept"][build];
+        assert!(kept == "all" || kept == "lr", "{build}: {kept}");
+        assert!(
+            out.contains(&format!(
+                "{}-{} {}",
+                &build[..4],
+                &build[5..],
+                kept.as_str().unwrap()
+            )),
+            "{out}"
+        );
+    }
 }
 
 #[test]
