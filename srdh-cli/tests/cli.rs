@@ -608,6 +608,16 @@ fn every_method_bakes_and_traces_the_brute_force_answers() {
     }
 }
 
+/// `srdh bake`'s `NAME COST, NAME COST, …` list (a name may hold spaces).
+fn named_costs(list: &str) -> Vec<(&str, f64)> {
+    list.split(", ")
+        .map(|item| {
+            let (name, cost) = item.rsplit_once(' ').unwrap_or_else(|| panic!("{item}"));
+            (name, cost.parse().unwrap_or_else(|_| panic!("{item}")))
+        })
+        .collect()
+}
+
 #[test]
 fn second_sets_of_tops_bake_the_brute_force_answers_and_say_what_was_shaped() {
     let f = Fixture::new();
@@ -633,13 +643,7 @@ fn second_sets_of_tops_bake_the_brute_force_answers_and_say_what_was_shaped() {
             .and_then(|(_, rest)| rest.split_once(')'))
             .and_then(|(inside, _)| inside.split_once("; tests per training ray: "))
             .unwrap_or_else(|| panic!("{flag}: {out}"));
-        let costs: Vec<(&str, f64)> = costs
-            .split(", ")
-            .map(|top| {
-                let (name, cost) = top.rsplit_once(' ').unwrap_or_else(|| panic!("{flag}: {top}"));
-                (name, cost.parse().unwrap_or_else(|_| panic!("{flag}: {top}")))
-            })
-            .collect();
+        let costs = named_costs(costs);
         let names: Vec<&str> = costs.iter().map(|&(name, _)| name).collect();
         assert_eq!(names, shaped, "{flag}");
         let cheapest = costs.iter().map(|&(_, c)| c).fold(f64::INFINITY, f64::min);
@@ -677,13 +681,7 @@ fn both_shapings_bake_the_brute_force_answers_and_keep_the_cheaper() {
         .and_then(|(_, rest)| rest.split_once(" (tests per training ray after the kernel re-choice: "))
         .and_then(|(kept, rest)| Some((kept, rest.split_once(')')?.0)))
         .unwrap_or_else(|| panic!("{out}"));
-    let costs: Vec<(&str, f64)> = costs
-        .split(", ")
-        .map(|tree| {
-            let (name, cost) = tree.split_once(' ').unwrap_or_else(|| panic!("{tree}"));
-            (name, cost.parse().unwrap_or_else(|_| panic!("{tree}")))
-        })
-        .collect();
+    let costs = named_costs(costs);
     assert_eq!(
         costs.iter().map(|&(n, _)| n).collect::<Vec<_>>(),
         ["all", "lr"],

@@ -342,34 +342,36 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             times.final_s
         ));
         if let Some(choice) = &times.top_kept {
-            // Each top's training cost, so the margin the choice rested on shows.
+            // Each candidate's training cost, so the margin the choice rested on shows.
             let per_ray = 1.0 / times.train_rays.max(1) as f64;
-            let shaped: Vec<String> = choice
-                .shaped
-                .iter()
-                .map(|(v, cost)| format!("{v} {:.2}", cost * per_ray))
-                .collect();
             stages.push_str(&format!(
                 " (kept {}; tests per training ray: {})",
                 choice.kept,
-                shaped.join(", ")
+                per_training_ray(choice.shaped.iter().copied(), per_ray)
             ));
             if !choice.by_kernel_set.is_empty() {
-                let trees: Vec<String> = choice
-                    .by_kernel_set
-                    .iter()
-                    .map(|(set, cost)| format!("{} {:.2}", set.name(), cost * per_ray))
-                    .collect();
                 stages.push_str(&format!(
                     "; shaped with {} (tests per training ray after the kernel re-choice: {})",
                     choice.shaped_with.name(),
-                    trees.join(", ")
+                    per_training_ray(
+                        choice.by_kernel_set.iter().map(|&(set, c)| (set.name(), c)),
+                        per_ray
+                    )
                 ));
             }
         }
     }
     println!("{stages}");
     Ok(())
+}
+
+/// `NAME COST, NAME COST, …`: each candidate's summed training cost, per ray,
+/// to two decimals.
+fn per_training_ray<N: std::fmt::Display>(costs: impl Iterator<Item = (N, f64)>, per_ray: f64) -> String {
+    let listed: Vec<String> = costs
+        .map(|(name, cost)| format!("{name} {:.2}", cost * per_ray))
+        .collect();
+    listed.join(", ")
 }
 
 #[cfg(test)]
