@@ -52,8 +52,8 @@
 //!   instructions, but loses armadillo (−6.6% → −4.4%), crytek_sponza from
 //!   8×8 (−53.8% → −45.4%), sibenik with 8 bins (−23.0% → −15.2%) and
 //!   `city:50k:3` (−9.5% → −8.8%); shaping the paper's top only below 200
-//!   training rays still loses the last two. So both tops stay (README,
-//!   "SRDH against the SAH baselines").
+//!   training rays still loses the last two. So both tops stay (docs/results.md,
+//!   "The SRDH build's decisions").
 //! - **Nodes few or no rays reach:** an SAH prior of `sah_weight`
 //!   pseudo-rays, which cross the node, hit nothing, and cross a child with
 //!   probability proportional to its surface area, is added to every price, so
@@ -285,7 +285,7 @@ pub struct SrdhConfig {
 /// any axis whichever set shaped it, so a tree shaped with `lr` may end the
 /// cheaper one: with few rays at a node the richer set fits partitions to
 /// the few rays' headings. On the shared scenes and the demo, over the
-/// README's seven training sets (12×12 to 20×20), 19 of the 56 builds kept
+/// seven training sets of docs/results.md (12×12 to 20×20), 19 of the 56 builds kept
 /// the `lr`-shaped tree, 18 of them cheaper for the test rays than the
 /// `all`-shaped one (by up to 4.54 tests per ray) and one dearer (by 0.09).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -542,8 +542,8 @@ impl Context<'_> {
 /// depends only on the set). On the shared scenes the copies hold 80–98% of
 /// the triangles, mostly in small subtrees near the leaves, where a build
 /// spends most per triangle; the SRDH stage fell from 183 to 116 ms on
-/// conference and by 1–8% on the other five timed scenes (the README's
-/// stage figures: `srdh bench … --passes 0 --no-perfect`, each run
+/// conference and by 1–8% on the other five timed scenes (docs/results.md,
+/// the paper's claims: `srdh bench … --passes 0 --no-perfect`, each run
 /// alternated with the build before). Whatever tree is
 /// passed the result is valid: a subtree is copied only where its leaves'
 /// boxes are exactly those of the triangles they would hold (not from a tree
