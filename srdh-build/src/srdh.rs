@@ -6,165 +6,61 @@
 //! it, every binned partition (the SAH's candidates) is priced under every
 //! kernel of the kernel set, and the cheapest is kept. The paper's heuristic,
 //! `Σ_r (1−κ̄(r)·H(R,r))·|L| + (1−κ(r)·H(L,r))·|R|`, estimates a child's
-//! subtree by its triangle count, as the SAH does. Decisions made here (each
-//! measured; see `CostModel`):
+//! subtree by its triangle count, as the SAH does. The decisions made here,
+//! each measured on every shared scene (the figures, and the alternatives
+//! tried, are in docs/results.md: "The SRDH build's decisions" and the
+//! sections after it):
 //!
-//! - **Which rays count at a node:** the rays that actually *visit* it. At the
+//! - **Which rays count at a node:** those that actually *visit* it. At the
 //!   root, every ray that crosses its box; a child receives the rays the
 //!   parent's kernel sends into it (a ray that hit in the first child never
-//!   visits the second) and whose segment crosses the child's box. So a deep
-//!   node is priced by the rays that really reach it, not by all rays.
+//!   visits the second) and whose segment crosses the child's box.
 //! - **Child terms are gated by the child's box** ([`CostModel::Gated`]): a
 //!   visiting ray pays one box test per child visited, and the child's `|X|`
-//!   only if its segment crosses the candidate child box. Without the gate
-//!   ([`CostModel::Literal`], the formula above verbatim) a ray charges `|X|`
-//!   wherever it goes, which ignores spatial locality and builds worse trees.
+//!   only if its segment crosses the candidate child box. The formula
+//!   verbatim ([`CostModel::Literal`]) charges `|X|` wherever a ray goes,
+//!   which ignores spatial locality and loses to the SAH.
 //! - **Rays that hit nothing** still count: they price the partition by which
 //!   child boxes they cross, a ray-sampled SAH.
-//! - **Rays that hit inside a child** pay `|X|^p` for it, not `|X|`: an
-//!   any-hit ray stops at its hit instead of testing the whole child, so the
-//!   paper's `|X|` overprices the children that hold occluders. Measured as
-//!   srdh-all's cost against the best fixed SAH order, averaged over 14×14,
-//!   16×16 and 18×18 training sets, `p` = 1 → 0.9: sponza −42.6% → −51.6%,
-//!   crytek_sponza −53.2% → −56.5%, cornell_box −10.8% → −13.6%, sibenik
-//!   −19.5% → −20.7%, the embedded demo −22.3% → −24.9%, bunny −5.6% →
-//!   −5.5%, conference −19.5% → −18.1%, armadillo −5.6% → −4.2%. 0.75, 0.5
-//!   and a logarithmic price gain more on sponza, sibenik, conference and the
-//!   demo (up to −30.6%) but lose crytek_sponza (−50.6% at 0.5) and
-//!   armadillo (−1.6%).
-//! - **Which `p`, per scene:** the build shapes one tree top per exponent of
-//!   [`SrdhConfig::hit_exponents`] (0.9 and the paper's 1 by default; each
-//!   also per kernel-axes mode and estimate, below) and keeps the one whose
-//!   training rays cost least, counted exactly (see
-//!   [`build_srdh_reported`]). The training cost of a finished tree ranks
-//!   test costs well (measured before the look-ahead): of the 44 (scene,
-//!   training set) pairs on the shared scenes (7 scenes × 12–20 pixels
-//!   square) where the two exponents built different trees, it picked the
-//!   one cheaper on the 256×256 test rays 38 times. Mean over those seven
-//!   training sets, 0.9 alone → both: conference −19.1% → −20.3%,
-//!   crytek_sponza −55.0% → −55.8%, armadillo −3.5% → −4.4%, bunny −5.8% →
-//!   −6.1%, sibenik −20.0% → −20.2%, sponza and cornell_box unchanged; the
-//!   spread between training sets narrows on conference (12.7 → 10.0
-//!   points), sibenik (7.3 → 6.3) and bunny (3.3 → 1.8) and widens on
-//!   armadillo (2.9 → 4.5).
-//!   Measured again with the two-level top (below): 0.9 alone keeps the
-//!   same 16×16 trees on five scenes and saves 16–25% of the SRDH stage's
-//!   instructions, but loses armadillo (−6.6% → −4.4%), crytek_sponza from
-//!   8×8 (−53.8% → −45.4%), sibenik with 8 bins (−23.0% → −15.2%) and
-//!   `city:50k:3` (−9.5% → −8.8%); shaping the paper's top only below 200
-//!   training rays still loses the last two. So both tops stay (docs/results.md,
-//!   "The SRDH build's decisions").
+//! - **A ray that hits inside a child pays `|X|^p`**, not `|X|`: an any-hit
+//!   ray stops at its hit, so the paper's price overprices the children that
+//!   hold occluders. No exponent is best on every scene, so the build shapes
+//!   one tree top per exponent of [`SrdhConfig::hit_exponents`] (0.9 and the
+//!   paper's 1) and keeps the one whose training rays cost least, counted
+//!   exactly ([`build_srdh_reported`]): that cost ranks the test rays' well,
+//!   and the paper's top is what rescues the builds where the other goes
+//!   wrong (armadillo at 16×16, crytek_sponza from an 8×8 pre-render).
 //! - **Nodes few or no rays reach:** an SAH prior of `sah_weight`
 //!   pseudo-rays, which cross the node, hit nothing, and cross a child with
-//!   probability proportional to its surface area, is added to every price, so
-//!   a node with few rays leans on the SAH. A node no ray reaches gets a plain
-//!   SAH subtree whose kernels are inherited from the parent (the kernel
-//!   choice afterwards makes them front-to-back with the `all` set), copied
-//!   from the stage-1 tree wherever one of its nodes holds exactly a stage-1
-//!   subtree's triangles (see [`build_srdh`]). Restricting the stage-1 tree
-//!   to such a node's triangles instead (each stage-1 node keeps those below
-//!   it, boxes shrunk, single-child nodes removed) would cost no binning but
-//!   builds worse trees: srdh-all bunny −5.7% → −2.0%, armadillo −6.6% →
-//!   −1.7%, sponza −50.0% → −47.9% (16×16); allowed only where the node holds
-//!   at least 90% of the smallest stage-1 subtree around its triangles, it
-//!   changed no cost by more than 0.02 points and saved no measurable time.
-//! - **Leaves:** a node becomes a leaf when it fits (`max_leaf_size`) and the
-//!   leaf's price, the triangle tests its rays would make with its triangles
-//!   sorted most-hit first, is no more than the best split's. Leaf triangles
-//!   are stored in that order (among equals, the larger first).
-//! - **Looking ahead where it is cheap:** the one-level estimate prices a
-//!   child by its triangle count, not by the subtree the build will make of
-//!   it. At the topmost nodes of at most 64 triangles that a quarter of the
-//!   training rays visit, the eight cheapest (split, kernel) candidates by
-//!   the estimate are each built out greedily and the subtree whose rays
-//!   cost least, counted exactly, is kept ([`LookAhead`]); this never raises
-//!   the training cost. On cornell_box's 36 triangles the greedy root choice
-//!   led to one of two trees, about −10% and −18% against the best fixed SAH
-//!   order, by the draw of the training set (srdh-all over seven training
-//!   sets, 12×12 to 20×20: mean −11.8%, spread 8.6 points); looking ahead
-//!   finds the better one from every set (−18.6%, spread 0.2). Larger scenes
-//!   have few such nodes: of the other six shared scenes only sibenik's
-//!   figures over those seven sets move (by at most 0.3 points), and its
-//!   SRDH stage took 1.38× an SAH build instead of 1.31× (median of five
-//!   bakes, alternating with the build before), the others within 2%. A
-//!   share rather than a count of rays keeps the work from growing with the
-//!   ray set: with a floor of 128 rays (the same trees on those sets),
-//!   sibenik's stage at 64×64 took 3.35× its SAH build against 2.79×
-//!   without looking ahead, for 0.04 points. Looking ahead more widely: with
-//!   64 rays, conference moves by 0.1–0.3 points (mostly better) and the
-//!   embedded demo's stage rises from about 1.43× to 1.50×; at nodes of up
-//!   to 256 triangles and 32 rays, or of 64 and any number of rays,
-//!   sibenik's stage took 2.0× and 4.0× its SAH build (one run each) for at
-//!   most 0.6 points. Four candidates miss cornell_box's better tree for
-//!   `all`.
-//! - **Kernel axis** ([`KernelAxes`]): by default the build prices
-//!   front-to-back and back-to-front on the split axis, as the paper does;
-//!   the bottom-up kernel choice that follows
-//!   ([`crate::kernels::choose_kernels`]) may move them to any axis. `Any`
-//!   prices them on every axis the node's rays head both ways on, each split
-//!   on its cheapest; `Both` shapes each top both ways and
-//!   keeps the cheaper for the training rays. srdh-all's mean over the seven
-//!   training sets of the stability study (12×12 to 20×20, `srdh bench …
-//!   --kernel-axes`), `Both` against `Split`: sponza −50.8% → −53.4% (spread
-//!   5.1 → 1.5 points), sibenik −20.3% → −20.7% (spread 6.3 → 3.9),
-//!   crytek_sponza, conference and cornell_box within 0.1 point, bunny and
-//!   armadillo the same trees (their rays head into one octant, where the two
-//!   price alike and one top is shaped). `Any` alone loses cornell_box
-//!   (−18.6% → −17.6%; with 16 look-ahead candidates instead of 8 it finds
-//!   the better tree) and sibenik (−19.9%): a richer model, which the few
-//!   rays of a small pre-render can overfit. `Both` doubles the tops where
-//!   the rays head several ways: the SRDH stage (median of five `srdh bench
-//!   … --passes 0 --no-perfect`, alternating) took 2.02× the SAH build on
-//!   sponza instead of 1.45×, 2.70× on sibenik instead of 1.73×, 1.69× on
-//!   crytek_sponza instead of 1.28×, 1.60× on conference instead of 1.19×.
-//!   So `Split` stays the default and `Both` is there for scenes, such as
-//!   sponza, whose rays part by their heading on an axis other than the
-//!   split's. A cheaper middle way was measured and not kept: one top, with
-//!   an off-split-axis direction kernel priced 3% above its cost (evidence
-//!   required before the richer model is used) gave sponza −53.3% and
-//!   sibenik −20.5% over those seven sets, the others as `Split`; but 2%
-//!   loses cornell_box (−18.1%) and 4% sponza (−52.3%, −47.4% at 12×12),
-//!   an optimum too sharp, on these scenes, to trust as a default.
+//!   probability proportional to its surface area, is added to every price,
+//!   so a node with few rays leans on the SAH. A node no ray reaches gets a
+//!   plain SAH subtree with its parent's kernel (with the `all` kernels the
+//!   re-choice then makes its nodes visit the nearer child first), copied from the stage-1
+//!   tree wherever one of its nodes holds exactly a stage-1 subtree's
+//!   triangles (see [`build_srdh`]); the stage-1 tree merely restricted to
+//!   the node's triangles would cost no binning but builds worse trees.
+//! - **Leaves** ([`LeafRule`]): a node that fits (`max_leaf_size`) becomes a
+//!   leaf when the SAH says so; pricing the leaf by its rays instead loses
+//!   9.8 points on cornell_box and gains at most 1.7 elsewhere. A leaf's triangles are stored
+//!   most-hit first (among equals, the larger first).
+//! - **Looking ahead where it is cheap** ([`LookAhead`]): at the topmost
+//!   small nodes that many training rays visit, the cheapest candidates by
+//!   the estimate are each built out and the subtree whose rays cost least,
+//!   counted exactly, is kept. It never raises the training cost, and it is
+//!   what makes cornell_box's build steady across training sets.
 //! - **Looking deeper at the top** ([`SrdhConfig::two_level_levels`],
-//!   [`TwoLevelTops`]): the one-level estimate prices a child by its
-//!   triangle count, which at the top of the tree, where a child holds a
-//!   large part of the scene, says little about what its rays will pay. On
-//!   conference the build from 16×16 rays missed a tree that costs those
-//!   very rays 24.20 tests each against its own 25.86 (the tree another
-//!   training set led to, traced with `srdh trace` on `srdh rays … --res
-//!   16`): the split that leads there ranks third or fourth by the estimate.
-//!   The two-level estimate prices the eight cheapest candidates at the
-//!   first three levels again, each child at its own best split. Applied to
-//!   every top it lost where the training rays are few: armadillo (93 rays)
-//!   −6.6% → −4.4%, bunny −5.7% → −5.5%, sponza −50.3% → −50.0%; but there
-//!   its tops also cost the training rays more (armadillo 33.28 tests per
-//!   ray against 31.38, bunny 32.69 against 32.45, sponza 26.44 against
-//!   26.22; conference 22.07 against 25.71), so the training rays should
-//!   choose. Shaping every top both ways ([`TwoLevelTops::Both`]) doubles
-//!   the tops (the SRDH stage 2.92× the SAH build instead of 2.00× on
-//!   sibenik, 2.33× instead of 1.60× on bunny, median of three alternating
-//!   `srdh bench … --passes 0 --no-perfect` runs); the default
-//!   ([`TwoLevelTops::BelowOne`]) shapes the exponent-0.9 top by it and the
-//!   paper's exponent-1 top as the paper does, the same two tops as before.
-//!   Against two one-level tops, 16×16 (`srdh bench`): srdh-all conference
-//!   −19.9% → −29.6% (perfect information −21.0% → −30.1%), crytek_sponza
-//!   −58.1% → −59.0%, sibenik −20.9% → −21.4%, sponza −50.3% → −50.0%, the
-//!   others the same; over the seven training sets of the stability study
-//!   conference −20.3% → −26.8%, sponza −50.8% → −51.7%, crytek_sponza
-//!   −55.8% → −56.5% (spread 5.7 → 10.9 points: −48.2% at 12×12), sibenik
-//!   −20.3% → −19.8% (spread 6.3 → 3.6), armadillo −4.4% → −4.0%, bunny
-//!   −6.1% → −6.0%, cornell_box the same; with every top both ways
-//!   conference −27.0%, crytek_sponza −56.8%, sponza −51.5%, sibenik
-//!   −20.3%, bunny −6.5%, armadillo −3.8%. Eight candidates, not four: four
-//!   miss conference's split and cornell_box's better tree. A child is
-//!   priced on its parent's grid, its bins summed from the parent's
-//!   `sah::PairBins` (made in the one pass a node's bins take), so a
-//!   two-level top costs about what a one-level top does: the SRDH stage
-//!   against two one-level tops, median of five alternating runs,
-//!   conference 1.24× → 1.26×, crytek_sponza 1.31× → 1.34×, armadillo 1.35×
-//!   both, bunny 1.84× → 1.86×, sibenik 1.82× → 1.87×, sponza 1.54× →
-//!   1.69×. Where the look-ahead applies it counts exactly, and the
-//!   estimate steps aside.
+//!   [`TwoLevelTops`]): near the root, where a child holds much of the
+//!   scene, its triangle count says little about what its rays will pay, so
+//!   in the exponent-0.9 top the first three levels price the eight cheapest
+//!   candidates again with each child at its own best split (on the parent's
+//!   grid, so at about the cost of a one-level top). The paper's top keeps
+//!   the paper's estimate, and the training rays choose between them.
+//! - **Kernel axis** ([`KernelAxes`]): front-to-back and back-to-front are
+//!   priced on the split axis, as the paper does; the bottom-up kernel
+//!   re-choice that follows ([`crate::kernels::choose_kernels`]) may move
+//!   them to any axis. Pricing them on every axis while shaping is an option:
+//!   it helps where the rays part by their heading on another axis
+//!   (sponza), at a second set of tops.
 //!
 //! Pricing all `bins − 1` splits × kernels on an axis takes one pass over the
 //! node's rays plus `O(bins)`: each ray's contribution is a step function of
@@ -285,9 +181,10 @@ pub struct SrdhConfig {
 /// any axis whichever set shaped it, so a tree shaped with `lr` may end the
 /// cheaper one: with few rays at a node the richer set fits partitions to
 /// the few rays' headings. On the shared scenes and the demo, over the
-/// seven training sets of docs/results.md (12×12 to 20×20), 19 of the 56 builds kept
-/// the `lr`-shaped tree, 18 of them cheaper for the test rays than the
-/// `all`-shaped one (by up to 4.54 tests per ray) and one dearer (by 0.09).
+/// seven training sets of docs/results.md (12×12 to 20×20), 19 of the 56
+/// builds kept the `lr`-shaped tree, 18 of them cheaper for the test rays
+/// than the `all`-shaped one (by up to 4.54 tests per ray) and one dearer
+/// (by 0.09).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum TopKernels {
     /// The tree is shaped with the kernels it is built for.
