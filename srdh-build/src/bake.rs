@@ -213,14 +213,8 @@ mod tests {
                     ..config.srdh
                 };
                 let mut bvh = crate::srdh::build_srdh(&scene.triangles, &sah, &rays, &hits, &srdh).unwrap();
-                choose_kernels(
-                    &mut bvh,
-                    &rays,
-                    &hits,
-                    KernelSet::All,
-                    config.costs(),
-                    config.kernel_passes,
-                );
+                // The re-choice the stage runs: from all four kernels.
+                config.choose_kernels(&mut bvh, &rays, &hits);
                 bvh
             };
             let (by_all, by_lr) = (shaped(KernelSet::All), shaped(KernelSet::Lr));
