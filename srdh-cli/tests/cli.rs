@@ -32,6 +32,12 @@ fn text(bytes: &[u8]) -> String {
     String::from_utf8_lossy(bytes).into_owned()
 }
 
+/// The JSON document in the file at `path`.
+fn read_json(path: &Path) -> serde_json::Value {
+    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_slice(&bytes).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
 /// `srdh args` succeeds; its stdout.
 fn ok<I, S>(args: I) -> String
 where
@@ -856,7 +862,7 @@ fn bench_writes_its_json_report_and_chart() {
         out.contains("over 3 rounds, median (range): SRDH(all) stage"),
         "{out}"
     );
-    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let report = read_json(&json);
     assert_eq!(report["methods"].as_array().unwrap().len(), 11);
     assert_eq!(report["stage_ratios"]["rounds"], 3);
     let svg = std::fs::read_to_string(&chart).unwrap();
@@ -888,17 +894,12 @@ fn bench_writes_its_json_report_and_chart() {
         "--json",
         json
     ]);
-    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let report = read_json(&json);
     for build in ["srdh_all", "srdh_perfect"] {
         let kept = &report["shapings_kept"][build];
         assert!(kept == "all" || kept == "lr", "{build}: {kept}");
         assert!(
-            out.contains(&format!(
-                "{}-{} {}",
-                &build[..4],
-                &build[5..],
-                kept.as_str().unwrap()
-            )),
+            out.contains(&format!("{} {}", build.replace('_', "-"), kept.as_str().unwrap())),
             "{out}"
         );
     }
@@ -932,7 +933,7 @@ fn stability_reports_each_training_set_as_bench_does_and_their_summary() {
     for needle in ["4×4", "6×6", "training rays", "srdh-all", "spread (points)"] {
         assert!(out.contains(needle), "no {needle:?} in {out}");
     }
-    let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let report = read_json(&json);
     let sets = report["training_sets"].as_array().unwrap();
     assert_eq!(sets.len(), 2);
     let names: Vec<&str> = report["methods"]
@@ -957,7 +958,7 @@ fn stability_reports_each_training_set_as_bench_does_and_their_summary() {
         "--json",
         bench_json
     ]);
-    let bench: serde_json::Value = serde_json::from_slice(&std::fs::read(&bench_json).unwrap()).unwrap();
+    let bench = read_json(&bench_json);
     assert_eq!(sets[1]["train_rays"], bench["train_rays"]);
     for m in report["methods"].as_array().unwrap() {
         let from_bench = bench["methods"]
