@@ -8,7 +8,7 @@ use crate::sah::{build_sah, BuildError};
 use crate::scene::Scene;
 use crate::srdh::{build_srdh_reported, KernelSet, SrdhConfig, TopChoice, TopKernels};
 use crate::tree::Bvh;
-use srdh_core::Ray;
+use srdh_core::{Ray, Triangle};
 use std::time::Instant;
 
 /// How a blob's tree and kernels are made.
@@ -92,7 +92,7 @@ pub fn ordered(sah: &Bvh, rays: &[Ray], hits: &AllHits, config: &BakeConfig) -> 
 /// # Errors
 /// What [`build_srdh`](crate::srdh::build_srdh) rejects.
 pub fn srdh_stage(
-    scene: &Scene,
+    triangles: &[Triangle],
     sah: &Bvh,
     rays: &[Ray],
     hits: &AllHits,
@@ -103,7 +103,7 @@ pub fn srdh_stage(
             kernels,
             ..config.srdh
         };
-        let (mut bvh, choice) = build_srdh_reported(&scene.triangles, sah, rays, hits, &srdh)?;
+        let (mut bvh, choice) = build_srdh_reported(triangles, sah, rays, hits, &srdh)?;
         config.choose_kernels(&mut bvh, rays, hits);
         Ok::<_, BuildError>((bvh, choice))
     };
@@ -129,15 +129,19 @@ pub fn srdh_stage(
 pub struct BakeTimes {
     /// Stage 1, the SAH build.
     pub sah_s: f64,
-    /// The training pre-render (primary rays through the SAH tree).
+    /// The training pre-render (primary rays through the SAH tree); zero
+    /// when the training rays are given ([`bake_with_rays_timed`]).
     pub train_rays_s: f64,
     /// All hits of the training rays in the SAH tree.
     pub all_hits_s: f64,
     /// The kernel choice (`ordered`) or the SRDH build with its kernel
     /// re-choice (`srdh`).
     pub final_s: f64,
-    /// Training rays made.
+    /// Training rays made or given.
     pub train_rays: usize,
+    /// Of those, the rays that hit a triangle: a set that hits little
+    /// teaches the build little (given rays of another scene hit nothing).
+    pub train_rays_occluded: usize,
     /// Which tree top the SRDH build kept: its hit price and kernel axes
     /// (`srdh` only).
     pub top_kept: Option<TopChoice>,
@@ -157,25 +161,100 @@ pub fn bake(scene: &Scene, config: &BakeConfig) -> Result<Bvh, BuildError> {
 /// # Errors
 /// A failed build.
 pub fn bake_timed(scene: &Scene, config: &BakeConfig) -> Result<(Bvh, BakeTimes), BuildError> {
-    let mut times = BakeTimes::default();
-    let start = Instant::now();
-    let sah = build_sah(&scene.triangles, &config.srdh.sah)?;
-    times.sah_s = start.elapsed().as_secs_f64();
+    let (sah, mut times) = sah_stage(&scene.triangles, config)?;
     if config.method == Method::Sah {
         return Ok((sah, times));
     }
     let start = Instant::now();
     let rays = shadow_rays(scene, &sah.view(), config.train_res, config.train_seed);
     times.train_rays_s = start.elapsed().as_secs_f64();
+    trained_stages(&scene.triangles, &sah, &rays, config, times)
+}
+
+/// Bake `triangles` with `config`, trained on `rays` instead of a
+/// pre-render: a renderer's own representative shadow rays (origin, then
+/// `direction` scaled so that `t` runs over the segment, as in a `*.rays`
+/// file), for a scene `srdh` has no camera or lights of. `config`'s
+/// `train_res` and `train_seed` are not read, nor `rays` by [`Method::Sah`].
+/// The same rays give the same tree as [`bake`] trained on them.
+///
+/// ```
+/// use srdh_build::bake::{bake_with_rays, BakeConfig};
+/// use srdh_core::{occluded, Ray, Triangle};
+/// // A floor, and above it a panel that shadows its middle from the light.
+/// let triangles = [
+///     Triangle::new([-4.0, 0.0, -4.0], [4.0, 0.0, -4.0], [4.0, 0.0, 4.0]),
+///     Triangle::new([-4.0, 0.0, -4.0], [4.0, 0.0, 4.0], [-4.0, 0.0, 4.0]),
+///     Triangle::new([-1.0, 2.0, -1.0], [1.0, 2.0, -1.0], [0.0, 2.0, 1.0]),
+/// ];
+/// let light = [0.0f32, 5.0, 0.0];
+/// // The renderer's shadow rays: from floor points to the light.
+/// let rays: Vec<Ray> = (0..64)
+///     .map(|i| {
+///         let origin = [(i % 8) as f32 - 3.5, 1e-3, (i / 8) as f32 - 3.5];
+///         let to_light = [light[0] - origin[0], light[1] - origin[1], light[2] - origin[2]];
+///         Ray::new(origin, to_light, 0.0, 1.0 - 1e-4)
+///     })
+///     .collect();
+/// let bvh = bake_with_rays(&triangles, &rays, &BakeConfig::default())?;
+/// // Under the panel's middle the light is blocked; at a corner it is not.
+/// let up = |x: f32, z: f32| Ray::new([x, 1e-3, z], [-x, 5.0, -z], 0.0, 1.0 - 1e-4);
+/// assert!(occluded(&bvh.view(), &up(0.1, 0.1)));
+/// assert!(!occluded(&bvh.view(), &up(3.5, 3.5)));
+/// # Ok::<(), srdh_build::sah::BuildError>(())
+/// ```
+///
+/// # Errors
+/// A failed build.
+pub fn bake_with_rays(triangles: &[Triangle], rays: &[Ray], config: &BakeConfig) -> Result<Bvh, BuildError> {
+    bake_with_rays_timed(triangles, rays, config).map(|(bvh, _)| bvh)
+}
+
+/// [`bake_with_rays`], also timing each stage.
+///
+/// # Errors
+/// A failed build.
+pub fn bake_with_rays_timed(
+    triangles: &[Triangle],
+    rays: &[Ray],
+    config: &BakeConfig,
+) -> Result<(Bvh, BakeTimes), BuildError> {
+    let (sah, times) = sah_stage(triangles, config)?;
+    if config.method == Method::Sah {
+        return Ok((sah, times));
+    }
+    trained_stages(triangles, &sah, rays, config, times)
+}
+
+/// Stage 1, timed.
+fn sah_stage(triangles: &[Triangle], config: &BakeConfig) -> Result<(Bvh, BakeTimes), BuildError> {
+    let start = Instant::now();
+    let sah = build_sah(triangles, &config.srdh.sah)?;
+    let times = BakeTimes {
+        sah_s: start.elapsed().as_secs_f64(),
+        ..BakeTimes::default()
+    };
+    Ok((sah, times))
+}
+
+/// Stages 2 and 3 on the training `rays`, timed into `times`.
+fn trained_stages(
+    triangles: &[Triangle],
+    sah: &Bvh,
+    rays: &[Ray],
+    config: &BakeConfig,
+    mut times: BakeTimes,
+) -> Result<(Bvh, BakeTimes), BuildError> {
     times.train_rays = rays.len();
     let start = Instant::now();
-    let hits = AllHits::trace(&sah, &rays);
+    let hits = AllHits::trace(sah, rays);
     times.all_hits_s = start.elapsed().as_secs_f64();
+    times.train_rays_occluded = hits.occluded_rays();
     let start = Instant::now();
     let bvh = match config.method {
-        Method::Ordered => ordered(&sah, &rays, &hits, config),
+        Method::Ordered => ordered(sah, rays, &hits, config),
         _ => {
-            let (bvh, choice) = srdh_stage(scene, &sah, &rays, &hits, config)?;
+            let (bvh, choice) = srdh_stage(triangles, sah, rays, &hits, config)?;
             times.top_kept = Some(choice);
             bvh
         }
@@ -225,7 +304,7 @@ mod tests {
                 },
                 ..config
             };
-            let (bvh, choice) = srdh_stage(&scene, &sah, &rays, &hits, &both).unwrap();
+            let (bvh, choice) = srdh_stage(&scene.triangles, &sah, &rays, &hits, &both).unwrap();
             let costs = [training_cost(&by_all), training_cost(&by_lr)];
             assert_eq!(
                 choice.by_kernel_set,
@@ -245,13 +324,13 @@ mod tests {
             assert_eq!(bvh.source_index(), expected.0.source_index(), "seed {seed}");
             kept_lr += usize::from(expected.1 == KernelSet::Lr);
             // The default and the `lr` kernels shape one tree.
-            let (same, choice) = srdh_stage(&scene, &sah, &rays, &hits, &config).unwrap();
+            let (same, choice) = srdh_stage(&scene.triangles, &sah, &rays, &hits, &config).unwrap();
             assert!(same.nodes() == by_all.nodes() && choice.by_kernel_set.is_empty());
             let lr_only = BakeConfig {
                 kernels: KernelSet::Lr,
                 ..both
             };
-            let (_, choice) = srdh_stage(&scene, &sah, &rays, &hits, &lr_only).unwrap();
+            let (_, choice) = srdh_stage(&scene.triangles, &sah, &rays, &hits, &lr_only).unwrap();
             assert!(choice.by_kernel_set.is_empty() && choice.shaped_with == KernelSet::Lr);
         }
         // The seeds are chosen so that each shaping wins somewhere.
@@ -259,6 +338,44 @@ mod tests {
             (1..6).contains(&kept_lr),
             "the lr-shaped tree was kept {kept_lr} times of 6"
         );
+    }
+
+    /// A pre-render's rays, given, bake exactly the tree the pre-render does,
+    /// for every method; the times say where the rays came from.
+    #[test]
+    fn given_training_rays_bake_the_tree_their_render_bakes() {
+        let scene = crate::procedural::city(3000, 2);
+        for method in [Method::Sah, Method::Ordered, Method::Srdh] {
+            let config = BakeConfig {
+                method,
+                train_res: 8,
+                ..BakeConfig::default()
+            };
+            let (rendered, rendered_times) = bake_timed(&scene, &config).unwrap();
+            let sah = build_sah(&scene.triangles, &config.srdh.sah).unwrap();
+            let rays = shadow_rays(&scene, &sah.view(), config.train_res, config.train_seed);
+            let (given, given_times) = bake_with_rays_timed(&scene.triangles, &rays, &config).unwrap();
+            assert!(given.nodes() == rendered.nodes(), "{method:?}");
+            assert_eq!(given.source_index(), rendered.source_index(), "{method:?}");
+            assert_eq!(given_times.train_rays_s, 0.0);
+            let counts = |t: &BakeTimes| (t.train_rays, t.train_rays_occluded);
+            assert_eq!(counts(&given_times), counts(&rendered_times), "{method:?}");
+            if method == Method::Sah {
+                assert_eq!(counts(&given_times), (0, 0));
+            } else {
+                let hits = AllHits::trace(&sah, &rays);
+                assert_eq!(counts(&given_times), (rays.len(), hits.occluded_rays()));
+                assert!((1..rays.len()).contains(&hits.occluded_rays()), "{method:?}");
+            }
+        }
+        // Rays of nothing in the scene still bake a valid tree of it.
+        let elsewhere: Vec<Ray> = (0..50)
+            .map(|i| Ray::new([1e6 + i as f32, 1e6, 1e6], [0.0, 1.0, 0.0], 0.0, 1.0))
+            .collect();
+        let (bvh, times) =
+            bake_with_rays_timed(&scene.triangles, &elsewhere, &BakeConfig::default()).unwrap();
+        assert_eq!((times.train_rays, times.train_rays_occluded), (50, 0));
+        assert_eq!(bvh.triangles().len(), scene.triangles.len());
     }
 
     #[test]

@@ -3,7 +3,7 @@
 //! cost, throughput and bake time side by side.
 
 use crate::allhits::AllHits;
-use crate::bake::{bake_timed, srdh_stage, BakeConfig};
+use crate::bake::{bake_timed, bake_with_rays_timed, srdh_stage, BakeConfig};
 use crate::blob::encode_blob;
 use crate::eval::{count, time_passes, Counts};
 use crate::kernels::oracle_stats;
@@ -30,6 +30,9 @@ pub struct BenchConfig {
     pub test_seed: u64,
     /// Test on these rays instead of rendering them.
     pub test_rays: Option<Vec<Ray>>,
+    /// Train on these rays instead of the `train_res` pre-render (a
+    /// renderer's own; see [`crate::bake::bake_with_rays`]).
+    pub train_rays: Option<Vec<Ray>>,
     /// The SRDH build's parameters (its kernel set is overridden per method).
     pub srdh: SrdhConfig,
     /// Rounds of bottom-up kernel re-choice after a build.
@@ -53,6 +56,7 @@ impl Default for BenchConfig {
             test_res: 256,
             test_seed: 0,
             test_rays: None,
+            train_rays: None,
             srdh: SrdhConfig::default(),
             kernel_passes: 2,
             timed_passes: 5,
@@ -206,7 +210,7 @@ pub struct BenchReport {
     pub scene: String,
     /// Triangles in the scene.
     pub triangles: usize,
-    /// Training rays (from the `train_res` pre-render).
+    /// Training rays (from the `train_res` pre-render, or given).
     pub train_rays: usize,
     /// Test rays.
     pub test_rays: usize,
@@ -338,9 +342,13 @@ pub fn run_bench(
     let (sah, sah_s) = timed(|| build_sah(&scene.triangles, &config.srdh.sah));
     let sah = sah?;
     stages.sah_s = sah_s;
-    progress.stage("rendering the training rays");
-    let (train, train_rays_s) =
-        timed(|| shadow_rays(scene, &sah.view(), config.train_res, config.train_seed));
+    let (train, train_rays_s) = match &config.train_rays {
+        Some(rays) => (rays.clone(), 0.0),
+        None => {
+            progress.stage("rendering the training rays");
+            timed(|| shadow_rays(scene, &sah.view(), config.train_res, config.train_seed))
+        }
+    };
     stages.train_rays_s = train_rays_s;
     let test_rays = match &config.test_rays {
         Some(rays) => rays.clone(),
@@ -387,7 +395,9 @@ pub fn run_bench(
     let mut kept_axes = KeptKernelAxes::default();
     let mut kept_estimates = KeptEstimates::default();
     let mut kept_shapings = KeptShapings::default();
-    let srdh = |rays: &[Ray], hits: &AllHits, set: KernelSet| srdh_stage(scene, &sah, rays, hits, &bake(set));
+    let srdh = |rays: &[Ray], hits: &AllHits, set: KernelSet| {
+        srdh_stage(&scene.triangles, &sah, rays, hits, &bake(set))
+    };
     progress.stage("SRDH build (lr kernels)");
     let (lr, srdh_lr_s) = timed(|| srdh(&train, &hits, KernelSet::Lr));
     stages.srdh_lr_s = srdh_lr_s;
@@ -426,7 +436,10 @@ pub fn run_bench(
             "timing the stages again (round {round} of {})",
             config.stage_rounds
         ));
-        let (_, t) = bake_timed(scene, &round_config)?;
+        let (_, t) = match &config.train_rays {
+            Some(rays) => bake_with_rays_timed(&scene.triangles, rays, &round_config)?,
+            None => bake_timed(scene, &round_config)?,
+        };
         srdh_over_sah.push(t.final_s / t.sah_s);
         all_over_sah.push((t.sah_s + t.train_rays_s + t.all_hits_s + t.final_s) / t.sah_s);
     }

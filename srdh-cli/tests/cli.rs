@@ -739,6 +739,128 @@ fn rays_are_the_librarys_rays_and_empty_sets_trace() {
     assert!(std::fs::read(&occ).unwrap().is_empty());
 }
 
+/// `--train-rays` trains on a ray file: the pre-render `bake` and `bench`
+/// would make, written by `srdh rays`, gives byte for byte the blob and
+/// exactly the costs the pre-render gives; a file of rays that hit nothing
+/// bakes with a warning; misuse is a one-line error.
+#[test]
+fn given_training_rays_bake_and_bench_as_their_pre_render_does() {
+    let f = Fixture::new();
+    let scene = f.path("scene.toml");
+    let rays = f.path("train.rays");
+    // The pre-render a bake trains on: seed 1 (`BakeConfig`'s), here 8×8.
+    ok(args!["rays", scene, "--res", "8", "--seed", "1", "-o", rays]);
+    let count = read_rays(&rays).unwrap().len();
+    for method in ["ordered", "srdh"] {
+        let (rendered, given) = (f.path("rendered.srdh"), f.path("given.srdh"));
+        ok(args![
+            "bake",
+            scene,
+            "-o",
+            rendered,
+            "--method",
+            method,
+            "--train-res",
+            "8"
+        ]);
+        let out = ok(args![
+            "bake",
+            scene,
+            "-o",
+            given,
+            "--method",
+            method,
+            "--train-rays",
+            rays
+        ]);
+        assert!(
+            out.contains(&format!("training rays from {} ({count} rays, ", rays.display())),
+            "{out}"
+        );
+        assert_eq!(
+            std::fs::read(&given).unwrap(),
+            std::fs::read(&rendered).unwrap(),
+            "{method}"
+        );
+    }
+    let bench = |training: [&OsStr; 2], json: &Path| {
+        let out = ok([
+            OsStr::new("bench"),
+            scene.as_os_str(),
+            training[0],
+            training[1],
+            OsStr::new("--test-res"),
+            OsStr::new("8"),
+            OsStr::new("--passes"),
+            OsStr::new("0"),
+            OsStr::new("--json"),
+            json.as_os_str(),
+        ]);
+        (out, read_json(json))
+    };
+    let (_, rendered) = bench(
+        [OsStr::new("--train-res"), OsStr::new("8")],
+        &f.path("rendered.json"),
+    );
+    let (out, given) = bench(
+        [OsStr::new("--train-rays"), rays.as_os_str()],
+        &f.path("given.json"),
+    );
+    assert!(
+        out.contains(&format!("trained on {count} rays (from {})", rays.display())),
+        "{out}"
+    );
+    assert_eq!(given["train_rays"].as_u64(), Some(count as u64));
+    let costs = |report: &serde_json::Value| -> Vec<(String, f64)> {
+        report["methods"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|m| {
+                (
+                    m["name"].as_str().unwrap().to_owned(),
+                    m["cost_per_ray"].as_f64().unwrap(),
+                )
+            })
+            .collect()
+    };
+    assert_eq!(costs(&given), costs(&rendered));
+
+    // Rays that miss the scene: a valid blob, and a warning on stderr.
+    let far: Vec<srdh_core::Ray> = (0..20)
+        .map(|i| srdh_core::Ray::new([1e5 + i as f32, 1e5, 1e5], [0.0, 1.0, 0.0], 0.0, 1.0))
+        .collect();
+    let far_rays = f.write("far.rays", encode_rays(&far).unwrap());
+    let blob = f.path("far.srdh");
+    let out = srdh(args!["bake", scene, "-o", blob, "--train-rays", far_rays]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let stderr = text(&out.stderr);
+    assert!(
+        stderr.starts_with("srdh: warning: no ray of ") && stderr.contains("hits a triangle"),
+        "{stderr}"
+    );
+    read_blob(&blob).unwrap();
+
+    let x = f.path("x.srdh");
+    fails(
+        args!["bake", scene, "-o", x, "--method", "sah", "--train-rays", rays],
+        &["--train-rays", "--method sah"],
+    );
+    fails(
+        args!["bake", scene, "-o", x, "--train-rays", rays, "--train-res", "8"],
+        &["--train-rays", "--train-res"],
+    );
+    fails(
+        args!["bake", scene, "-o", x, "--train-rays", scene],
+        &["scene.toml", "not a ray file"],
+    );
+    fails(
+        args!["bench", scene, "--train-rays", f.path("missing.rays")],
+        &["missing.rays"],
+    );
+    assert!(!x.exists());
+}
+
 #[test]
 fn demo_export_writes_a_scene_that_bakes() {
     let f = Fixture::new();

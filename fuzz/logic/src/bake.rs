@@ -377,7 +377,8 @@ fn expect_tree(what: &str, result: Result<Bvh, BuildError>, valid: bool) -> Opti
 /// Input: a [`BakeCase`]. The SAH build, the SRDH build (trained on the
 /// first rays, all four kernels, given the SAH tree of the soup mirrored to
 /// copy from), `bake::ordered`, `bake::srdh_stage` and,
-/// with [`flags::FULL_BAKE`], the whole `bake::bake` must succeed exactly when
+/// with [`flags::FULL_BAKE`], the whole `bake::bake` and `bake::bake_with_rays`
+/// (the same tree as `srdh_stage`) must succeed exactly when
 /// the parameters are valid; every tree must be a permutation of the soup,
 /// survive the blob writer and validator, and answer every ray exactly as
 /// testing every triangle of the soup does; the all-hits trace must record
@@ -441,12 +442,13 @@ pub fn bake(data: &[u8]) {
             })
             .collect(),
     };
-    if let Some(bvh) = expect_tree(
+    let staged = expect_tree(
         "srdh_stage",
-        bake::srdh_stage(&scene, &sah, train, &hits, &config).map(|(bvh, _)| bvh),
+        bake::srdh_stage(&soup, &sah, train, &hits, &config).map(|(bvh, _)| bvh),
         srdh_valid,
-    ) {
-        check_tree(&bvh, &soup, &rays);
+    );
+    if let Some(bvh) = &staged {
+        check_tree(bvh, &soup, &rays);
     }
     if case.flags & flags::FULL_BAKE != 0 {
         for method in [Method::Sah, Method::Ordered, Method::Srdh] {
@@ -454,6 +456,20 @@ pub fn bake(data: &[u8]) {
             let valid = if method == Method::Srdh { srdh_valid } else { valid };
             if let Some(bvh) = expect_tree("bake", bake::bake(&scene, &config), valid) {
                 check_tree(&bvh, &soup, &rays);
+            }
+            // Trained on the given rays: the stages above, composed.
+            if let Some(bvh) = expect_tree(
+                "bake_with_rays",
+                bake::bake_with_rays(&soup, train, &config),
+                valid,
+            ) {
+                check_tree(&bvh, &soup, &rays);
+                if let (Method::Srdh, Some(staged)) = (method, &staged) {
+                    assert!(
+                        bvh.nodes() == staged.nodes(),
+                        "bake_with_rays is not srdh_stage's tree"
+                    );
+                }
             }
         }
     }

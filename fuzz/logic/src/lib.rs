@@ -11,7 +11,7 @@
 //! |---------|-------|---------|
 //! | [`blob`]  | a control byte and blob bytes | validation never panics; an accepted tree traces as brute force does, round-trips through the writer; a misaligned buffer is refused as such |
 //! | [`trace`] | ray bit patterns | on fixed valid blobs: `occluded` = brute force, counted = reference, visits ≤ nodes |
-//! | [`bake`]  | a soup on an integer grid, rays, build parameters | SAH, SRDH, `ordered`, `srdh_stage` and `bake` succeed exactly when the parameters are valid, and every tree answers as brute force; all-hits is exact |
+//! | [`bake`]  | a soup on an integer grid, rays, build parameters | SAH, SRDH, `ordered`, `srdh_stage`, `bake` and `bake_with_rays` succeed exactly when the parameters are valid, and every tree answers as brute force; all-hits is exact |
 //! | [`scene`] | `scene.toml` text, a NUL, OBJ text | parsing gives an error or a valid scene, never a panic; a valid scene bakes |
 
 mod bake;

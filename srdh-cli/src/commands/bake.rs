@@ -4,8 +4,9 @@ use super::SceneArg;
 use anyhow::Context;
 use clap::ValueEnum as _;
 use srdh_build::atomic::remove_stale_temporaries;
-use srdh_build::bake::{bake_timed, BakeConfig, Method};
+use srdh_build::bake::{bake_timed, bake_with_rays_timed, BakeConfig, Method};
 use srdh_build::blob::{check_fits, write_blob};
+use srdh_build::rayfile::read_rays;
 use srdh_build::sah::SahConfig;
 use srdh_build::srdh::{
     CostModel, HitExponents, KernelAxes, KernelSet, LeafRule, LookAhead, SrdhConfig, TopKernels, TwoLevelTops,
@@ -253,6 +254,10 @@ pub struct Args {
     /// Resolution N of the N×N training pre-render (ordered, srdh).
     #[arg(long, default_value_t = BakeConfig::default().train_res, value_parser = super::resolution())]
     train_res: u32,
+    /// Train on these rays instead of a pre-render (ordered, srdh): a
+    /// `*.rays` file, e.g. a renderer's own representative shadow rays.
+    #[arg(long, value_name = "RAYS", conflicts_with = "train_res")]
+    train_rays: Option<PathBuf>,
     /// Kernels to choose from (ordered, srdh).
     #[arg(long, value_enum, default_value_t = KernelsArg::All)]
     kernels: KernelsArg,
@@ -272,10 +277,14 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             args.method.to_possible_value().map_or_else(String::new, |v| v.get_name().to_owned())
         );
     }
+    if args.train_rays.is_some() && matches!(args.method, MethodArg::Sah) {
+        anyhow::bail!("--train-rays trains --method ordered or srdh; --method sah reads no rays");
+    }
     let start = Instant::now();
     let scene = args.scene.load()?;
+    let train_rays = args.train_rays.as_deref().map(read_rays).transpose()?;
     let load_s = start.elapsed().as_secs_f64();
-    if !matches!(args.method, MethodArg::Sah) {
+    if train_rays.is_none() && !matches!(args.method, MethodArg::Sah) {
         super::check_render("--train-res", args.train_res, scene.lights.len())?;
     }
     let mut srdh = args.build.srdh_config(args.kernels.into())?;
@@ -308,7 +317,11 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         println!("removed {}, left by an interrupted write", stale.display());
     }
     let start = Instant::now();
-    let (bvh, times) = bake_timed(&scene, &config).context("bake failed")?;
+    let (bvh, times) = match &train_rays {
+        Some(rays) => bake_with_rays_timed(&scene.triangles, rays, &config),
+        None => bake_timed(&scene, &config),
+    }
+    .context("bake failed")?;
     let bake_s = start.elapsed().as_secs_f64();
     drop(scene);
     let start = Instant::now();
@@ -329,10 +342,14 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     println!("load {load_s:.3} s, bake {bake_s:.3} s, write {write_s:.3} s");
     let mut stages = format!("stages: SAH {:.3} s", times.sah_s);
     if config.method != Method::Sah {
+        let training = match &args.train_rays {
+            Some(path) => format!("training rays from {}", path.display()),
+            None => format!("training render {:.3} s", times.train_rays_s),
+        };
         stages.push_str(&format!(
-            ", training render {:.3} s ({} rays), all-hits {:.3} s, {} {:.3} s",
-            times.train_rays_s,
+            ", {training} ({} rays, {} hitting a triangle), all-hits {:.3} s, {} {:.3} s",
             times.train_rays,
+            times.train_rays_occluded,
             times.all_hits_s,
             if config.method == Method::Ordered {
                 "kernel choice"
@@ -362,6 +379,15 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         }
     }
     println!("{stages}");
+    if let Some(path) = &args.train_rays {
+        if times.train_rays_occluded == 0 {
+            eprintln!(
+                "srdh: warning: no ray of {} hits a triangle of {}, so none tells the build where the occluders are (rays of another scene?)",
+                path.display(),
+                args.scene.describe()
+            );
+        }
+    }
     Ok(())
 }
 

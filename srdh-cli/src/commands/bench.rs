@@ -14,6 +14,10 @@ pub struct Args {
     /// Resolution N of the N×N training pre-render.
     #[arg(long, default_value_t = 16, value_parser = super::resolution())]
     train_res: u32,
+    /// Train on this ray file instead of a pre-render, e.g. a renderer's own
+    /// representative shadow rays.
+    #[arg(long, value_name = "RAYS", conflicts_with = "train_res")]
+    train_rays: Option<PathBuf>,
     /// Timed passes per method (median reported).
     #[arg(long, default_value_t = 5)]
     passes: usize,
@@ -69,16 +73,27 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     }
     let scene = args.scene.load()?;
     let name = args.scene.name();
-    super::check_render("--train-res", args.train_res, scene.lights.len())?;
+    let train_rays = match &args.train_rays {
+        Some(path) => Some(srdh_build::rayfile::read_rays(path)?),
+        None => {
+            super::check_render("--train-res", args.train_res, scene.lights.len())?;
+            None
+        }
+    };
     let config = BenchConfig {
         train_res: args.train_res,
+        train_rays,
         timed_passes: args.passes,
         perfect: !args.no_perfect,
         stage_rounds: args.stage_rounds as usize,
         ..args.eval.config(scene.lights.len())?
     };
     let report = run_bench(&scene, &name, &config, &mut Spinner::new())?;
-    print_report(&report, args.train_res);
+    let trained_on = match &args.train_rays {
+        Some(path) => format!("from {}", path.display()),
+        None => pre_render(args.train_res),
+    };
+    print_report(&report, &trained_on);
     if let Some(path) = &args.json {
         super::write_json(path, &report)?;
     }
@@ -99,10 +114,15 @@ pub fn scene_name(path: &Path) -> String {
     }
 }
 
-/// The comparison table.
-pub fn print_report(report: &BenchReport, train_res: u32) {
+/// Where the training rays came from, for [`print_report`]: an N×N pre-render.
+pub fn pre_render(train_res: u32) -> String {
+    format!("{train_res}×{train_res} pre-render")
+}
+
+/// The comparison table; `trained_on` says where the training rays came from.
+pub fn print_report(report: &BenchReport, trained_on: &str) {
     println!(
-        "{}: {} triangles; {} test rays, {:.1}% occluded; trained on {} rays ({train_res}×{train_res} pre-render)",
+        "{}: {} triangles; {} test rays, {:.1}% occluded; trained on {} rays ({trained_on})",
         report.scene,
         report.triangles,
         report.test_rays,
