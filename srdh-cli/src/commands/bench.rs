@@ -182,26 +182,31 @@ pub fn print_report(report: &BenchReport, trained_on: &str) {
         kept.srdh_lr,
         kept.srdh_all,
         axes.srdh_all,
-        kept.srdh_perfect
-            .zip(axes.srdh_perfect)
-            .map_or(String::new(), |(e, a)| format!(", srdh-perfect {e} ({a} axis)"))
+        perfect(
+            kept.srdh_perfect
+                .zip(axes.srdh_perfect)
+                .map(|(e, a)| format!("{e} ({a} axis)"))
+        )
     );
     if let Some(kept) = &report.estimates_kept {
         println!(
             "estimate kept: srdh-lr {}, srdh-all {}{}",
             kept.srdh_lr,
             kept.srdh_all,
-            kept.srdh_perfect
-                .map_or(String::new(), |e| format!(", srdh-perfect {e}"))
+            perfect(kept.srdh_perfect)
         );
     }
     if let Some(kept) = &report.shapings_kept {
         println!(
             "shaped with: srdh-all {}{}",
             kept.srdh_all,
-            kept.srdh_perfect
-                .map_or(String::new(), |k| format!(", srdh-perfect {k}"))
+            perfect(kept.srdh_perfect)
         );
     }
     println!("cost = box tests + triangle tests per ray; \"vs best\" compares with the cheapest fixed-order SAH baseline");
+}
+
+/// `, srdh-perfect WHAT` when `srdh-perfect` was built, else nothing.
+fn perfect(what: Option<impl std::fmt::Display>) -> String {
+    what.map_or(String::new(), |w| format!(", srdh-perfect {w}"))
 }
