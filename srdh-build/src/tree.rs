@@ -310,15 +310,19 @@ impl Bvh {
                 }
             }
         }
-        for node in self.nodes.iter().filter(|n| n.is_leaf()) {
+        // One buffer for every leaf: most leaves hold a few triangles.
+        let mut leaf: Vec<((u32, f32), u32, Triangle)> = Vec::new();
+        for node in self.nodes.iter().filter(|n| n.is_leaf() && n.triangle_count() > 1) {
             let range = node.index as usize..(node.index + node.triangle_count()) as usize;
-            let mut leaf: Vec<((u32, f32), u32, Triangle)> = self.source_index[range.clone()]
-                .iter()
-                .zip(&self.triangles[range.clone()])
-                .map(|(&source, t)| ((count[source as usize], doubled_area(t)), source, *t))
-                .collect();
+            leaf.clear();
+            leaf.extend(
+                self.source_index[range.clone()]
+                    .iter()
+                    .zip(&self.triangles[range.clone()])
+                    .map(|(&source, t)| ((count[source as usize], doubled_area(t)), source, *t)),
+            );
             leaf.sort_by(|x, y| leaf_order(x.0, y.0));
-            for (i, (_, source, triangle)) in range.zip(leaf) {
+            for (i, &(_, source, triangle)) in range.zip(&leaf) {
                 self.source_index[i] = source;
                 self.triangles[i] = triangle;
             }
@@ -384,7 +388,10 @@ fn flatten(node: &BuildNode, slot: usize, nodes: &mut Vec<Node>) {
 #[must_use]
 pub fn doubled_area(triangle: &Triangle) -> f32 {
     let [a, b, c] = triangle.v.map(glam::Vec3::from_array);
-    (b - a).cross(c - a).length()
+    // std's square root, the CPU's instruction; glam's `length` takes
+    // libm's, in software (its `libm` feature, for the `no_std` core): the
+    // same correctly rounded result at a fraction of the time.
+    (b - a).cross(c - a).length_squared().sqrt()
 }
 
 /// The order of a leaf's triangles, each keyed by (times hit, its
