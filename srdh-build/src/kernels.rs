@@ -131,11 +131,11 @@ impl Solver<'_> {
     }
 
     /// `C(node, r)` for every ray of `cross` (rays whose segment crosses the
-    /// node's box). With a kernel set, first re-choose the node's kernel (and
-    /// kernel axis) to minimise the cost summed over the rays that visit it
-    /// (`visits`, under the current kernels), or over all crossing rays when
-    /// none does.
-    fn solve(&self, node_index: u32, cross: &[u32], visits: &[bool]) -> Vec<f64> {
+    /// node's box, each with whether it visits the node under the current
+    /// kernels). With a kernel set, first re-choose the node's kernel (and
+    /// kernel axis) to minimise the cost summed over the rays that visit it,
+    /// or over all crossing rays when none does.
+    fn solve(&self, node_index: u32, cross: &[(u32, bool)]) -> Vec<f64> {
         let node = &self.nodes[node_index as usize];
         if cross.is_empty() {
             // No ray to price or to choose by: the subtree keeps its kernels
@@ -146,84 +146,74 @@ impl Solver<'_> {
         if node.is_leaf() {
             return cross
                 .iter()
-                .map(|&r| cb + self.costs.triangle_test * f64::from(self.index.leaf_tests(node, r)))
+                .map(|&(r, _)| cb + self.costs.triangle_test * f64::from(self.index.leaf_tests(node, r)))
                 .collect();
         }
         let children = [node.index, node.index + 1];
         let current = (self.kernel(node_index), self.axis(node_index));
-        // `H(child, r)` per ray of `cross`, looked up once: every candidate
-        // order below reads it.
-        let hits: [Vec<bool>; 2] = [0, 1].map(|side| {
-            cross
-                .iter()
-                .map(|&r| self.index.hits_subtree(children[side], r))
-                .collect()
-        });
-        // Per child: which of `cross` cross it too, and whether they visit it
-        // under the current kernel.
-        let mut child_cross: [Vec<u32>; 2] = [Vec::new(), Vec::new()];
-        let mut child_visits: [Vec<bool>; 2] = [Vec::new(), Vec::new()];
-        let mut crosses_child: [Vec<bool>; 2] = [vec![false; cross.len()], vec![false; cross.len()]];
-        for (j, &r) in cross.iter().enumerate() {
+        // Per ray of `cross`: `H(child, r)` for each child (bits 0 and 1),
+        // and whether its segment crosses each child's box (bits 2 and 3).
+        // Per child: the rays that cross it, with whether they visit it under
+        // the current kernel. Few buffers a node: most nodes have few rays.
+        let mut flags: Vec<u8> = Vec::with_capacity(cross.len());
+        let mut child_cross: [Vec<(u32, bool)>; 2] = [Vec::new(), Vec::new()];
+        for &(r, visits) in cross {
             let ray = &self.rays[r as usize];
+            let hits = children.map(|c| self.index.hits_subtree(c, r));
             let right_first = self.right_first(current, r);
+            let mut f = u8::from(hits[0]) | u8::from(hits[1]) << 1;
             for side in 0..2 {
                 let c = &self.nodes[children[side] as usize];
                 if ray.hits_box(&c.min, &c.max) {
-                    crosses_child[side][j] = true;
-                    child_cross[side].push(r);
+                    f |= 4 << side;
                     // Side 0 is skipped when the right child goes first and hits.
                     let skipped = if side == 0 {
-                        right_first && hits[1][j]
+                        right_first && hits[1]
                     } else {
-                        !right_first && hits[0][j]
+                        !right_first && hits[0]
                     };
-                    child_visits[side].push(visits[j] && !skipped);
+                    child_cross[side].push((r, visits && !skipped));
                 }
             }
+            flags.push(f);
         }
         let [cross_l, cross_r] = &child_cross;
-        let [visits_l, visits_r] = &child_visits;
         let (cost_l, cost_r) = if cross.len() > PARALLEL_RAYS {
             rayon::join(
-                || self.solve(children[0], cross_l, visits_l),
-                || self.solve(children[1], cross_r, visits_r),
+                || self.solve(children[0], cross_l),
+                || self.solve(children[1], cross_r),
             )
         } else {
-            (
-                self.solve(children[0], cross_l, visits_l),
-                self.solve(children[1], cross_r, visits_r),
-            )
+            (self.solve(children[0], cross_l), self.solve(children[1], cross_r))
         };
-        // Child costs aligned with `cross` (a child not crossed costs its box test).
-        let mut aligned = [vec![cb; cross.len()], vec![cb; cross.len()]];
-        for (side, costs) in [cost_l, cost_r].into_iter().enumerate() {
-            let mut next = costs.into_iter();
-            for (j, slot) in aligned[side].iter_mut().enumerate() {
-                if crosses_child[side][j] {
-                    *slot = next.next().unwrap_or(cb);
-                }
-            }
-        }
-        // The node's cost for ray `j` with the left child first, and with the
-        // right child first.
-        let first_costs = |j: usize| {
-            let (cl, cr) = (aligned[0][j], aligned[1][j]);
-            (
-                cb + cl + if hits[0][j] { 0.0 } else { cr },
-                cb + cr + if hits[1][j] { 0.0 } else { cl },
-            )
-        };
+        // The node's cost for each ray with the left child first, and with
+        // the right child first (a child not crossed costs its box test).
+        let mut child_costs = [cost_l.into_iter(), cost_r.into_iter()];
+        let first_costs: Vec<(f64, f64)> = flags
+            .iter()
+            .map(|&f| {
+                let [cl, cr] = [0, 1].map(|side| {
+                    if f & 4 << side != 0 {
+                        child_costs[side].next().unwrap_or(cb)
+                    } else {
+                        cb
+                    }
+                });
+                (
+                    cb + cl + if f & 1 != 0 { 0.0 } else { cr },
+                    cb + cr + if f & 2 != 0 { 0.0 } else { cl },
+                )
+            })
+            .collect();
         let mut order = current;
         if let Some(set) = self.set {
             // An order sends all rays of one octant (direction signs) the same
             // way, so it is priced from two sums per octant, not ray by ray.
-            let any_visit = visits.iter().any(|&v| v);
+            let any_visit = cross.iter().any(|&(_, v)| v);
             let mut by_octant = [None::<(f64, f64)>; 8];
-            for (j, &r) in cross.iter().enumerate() {
-                if !any_visit || visits[j] {
+            for (&(r, visits), &(left, right)) in cross.iter().zip(&first_costs) {
+                if !any_visit || visits {
                     let octant = (self.rays[r as usize].negative_bits() & 7) as usize;
-                    let (left, right) = first_costs(j);
                     let sums = by_octant[octant].get_or_insert((0.0, 0.0));
                     sums.0 += left;
                     sums.1 += right;
@@ -262,15 +252,8 @@ impl Solver<'_> {
         }
         cross
             .iter()
-            .enumerate()
-            .map(|(j, &r)| {
-                let (left, right) = first_costs(j);
-                if self.right_first(order, r) {
-                    right
-                } else {
-                    left
-                }
-            })
+            .zip(first_costs)
+            .map(|(&(r, _), (left, right))| if self.right_first(order, r) { right } else { left })
             .collect()
     }
 }
@@ -351,15 +334,14 @@ pub fn choose_kernels(
     let index = HitIndex::new(bvh, hits);
     // The solver's kernels are the tree's, carried from pass to pass.
     let s = solver(bvh, &prepared, &index, Some(set), costs);
-    let cross = root_rays(bvh, &prepared);
-    let visits = vec![true; cross.len()];
+    let cross: Vec<(u32, bool)> = root_rays(bvh, &prepared).into_iter().map(|r| (r, true)).collect();
     let nearer_first = set.kernels().contains(&Kernel::FrontToBack);
     let nodes = bvh.nodes();
     for _ in 0..passes {
         for informed in &s.informed {
             informed.store(false, Ordering::Relaxed);
         }
-        s.solve(0, &cross, &visits);
+        s.solve(0, &cross);
         let informed = |n: usize| s.informed[n].load(Ordering::Relaxed);
         let set_kernel = |n: usize, kernel: Kernel| s.kernels[n].store(kernel as u8, Ordering::Relaxed);
         if nearer_first && !informed(0) {
@@ -395,12 +377,11 @@ pub fn model_costs(bvh: &Bvh, rays: &[Ray], hits: &AllHits, costs: Costs) -> Vec
     let prepared: Vec<PreparedRay> = rays.par_iter().map(PreparedRay::new).collect();
     let index = HitIndex::new(bvh, hits);
     let s = solver(bvh, &prepared, &index, None, costs);
-    let cross = root_rays(bvh, &prepared);
-    let visits = vec![true; cross.len()];
+    let cross: Vec<(u32, bool)> = root_rays(bvh, &prepared).into_iter().map(|r| (r, true)).collect();
     let crossing = if bvh.nodes().is_empty() {
         Vec::new()
     } else {
-        s.solve(0, &cross, &visits)
+        s.solve(0, &cross)
     };
     let mut out: Vec<f64> = prepared
         .iter()
@@ -412,7 +393,7 @@ pub fn model_costs(bvh: &Bvh, rays: &[Ray], hits: &AllHits, costs: Costs) -> Vec
             }
         })
         .collect();
-    for (&r, c) in cross.iter().zip(crossing) {
+    for (&(r, _), c) in cross.iter().zip(crossing) {
         out[r as usize] = c;
     }
     out
