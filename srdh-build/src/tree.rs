@@ -312,7 +312,11 @@ impl Bvh {
         }
         // One buffer for every leaf: most leaves hold a few triangles.
         let mut leaf: Vec<((u32, f32), u32, Triangle)> = Vec::new();
-        for node in self.nodes.iter().filter(|n| n.is_leaf() && n.triangle_count() > 1) {
+        for node in self
+            .nodes
+            .iter()
+            .filter(|n| n.is_leaf() && n.triangle_count() > 1)
+        {
             let range = node.index as usize..(node.index + node.triangle_count()) as usize;
             leaf.clear();
             leaf.extend(
