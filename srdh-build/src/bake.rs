@@ -2,11 +2,12 @@
 //! the benchmark composes stage by stage.
 
 use crate::allhits::AllHits;
-use crate::kernels::{choose_kernels, model_costs, Costs};
+use crate::eval::count;
+use crate::kernels::{choose_kernels, Costs};
 use crate::raygen::shadow_rays;
 use crate::sah::{build_sah, BuildError};
 use crate::scene::Scene;
-use crate::srdh::{build_srdh_reported, KernelSet, SrdhConfig, TopChoice, TopKernels};
+use crate::srdh::{build_srdh_reported, Fallback, KernelSet, SrdhConfig, TopChoice, TopKernels};
 use crate::tree::Bvh;
 use srdh_core::{Ray, Triangle};
 use std::time::Instant;
@@ -87,7 +88,12 @@ pub fn ordered(sah: &Bvh, rays: &[Ray], hits: &AllHits, config: &BakeConfig) -> 
 /// input triangles, so the stage-1 record serves the new tree as well).
 /// With [`TopKernels::Both`] and the `all` kernels, a second tree is shaped
 /// with `lr` (in parallel) and the one whose training rays cost less after
-/// the re-choice is kept. Also says which tree top the build kept.
+/// the re-choice is kept. With [`Fallback::Ordered`] (the default), where
+/// the restructured tree does not pay for itself the stage keeps the SAH
+/// tree with kernels chosen from the same rays ([`ordered`], made
+/// alongside): the one the training rays find cheaper, the restructured
+/// tree of equals. Also says which tree top the build kept, and whether it
+/// kept the SAH tree.
 ///
 /// # Errors
 /// What [`build_srdh`](crate::srdh::build_srdh) rejects.
@@ -98,6 +104,35 @@ pub fn srdh_stage(
     hits: &AllHits,
     config: &BakeConfig,
 ) -> Result<(Bvh, TopChoice), BuildError> {
+    let fallback = config.srdh.fallback == Fallback::Ordered;
+    // From the start: the tops' shaping leaves a core idle at times. Made
+    // alongside the re-choice instead, it cost the demo more time.
+    let (restructured, sah_ordered) = rayon::join(
+        || restructured(triangles, sah, rays, hits, config),
+        || fallback.then(|| ordered(sah, rays, hits, config)),
+    );
+    let (bvh, cost, mut choice) = restructured?;
+    let Some(sah_ordered) = sah_ordered else {
+        return Ok((bvh, choice));
+    };
+    let sah_cost = training_cost(&sah_ordered, rays, config);
+    choice.against_sah_tree = Some((cost, sah_cost));
+    if sah_cost < cost {
+        choice.kept_sah_tree = true;
+        return Ok((sah_ordered, choice));
+    }
+    Ok((bvh, choice))
+}
+
+/// The SRDH tree of [`srdh_stage`], with its training cost, before it is
+/// weighed against the SAH tree.
+fn restructured(
+    triangles: &[Triangle],
+    sah: &Bvh,
+    rays: &[Ray],
+    hits: &AllHits,
+    config: &BakeConfig,
+) -> Result<(Bvh, f64, TopChoice), BuildError> {
     let shaped_with = |kernels: KernelSet| {
         let srdh = SrdhConfig {
             kernels,
@@ -105,22 +140,30 @@ pub fn srdh_stage(
         };
         let (mut bvh, choice) = build_srdh_reported(triangles, sah, rays, hits, &srdh)?;
         config.choose_kernels(&mut bvh, rays, hits);
-        Ok::<_, BuildError>((bvh, choice))
+        Ok::<_, BuildError>((training_cost(&bvh, rays, config), bvh, choice, kernels))
     };
     if config.kernels == KernelSet::Lr || config.srdh.top_kernels == TopKernels::Same {
-        return shaped_with(config.kernels);
+        let (cost, bvh, choice, _) = shaped_with(config.kernels)?;
+        return Ok((bvh, cost, choice));
     }
     let (all, lr) = rayon::join(|| shaped_with(KernelSet::All), || shaped_with(KernelSet::Lr));
-    let training_cost = |bvh: &Bvh| model_costs(bvh, rays, hits, config.costs()).iter().sum::<f64>();
-    let by_kernel_set = [(all?, KernelSet::All), (lr?, KernelSet::Lr)]
-        .map(|((bvh, choice), set)| (training_cost(&bvh), bvh, choice, set));
-    let costs = by_kernel_set.each_ref().map(|(cost, _, _, set)| (*set, *cost));
+    let (all, lr) = (all?, lr?);
+    let by_kernel_set = vec![(KernelSet::All, all.0), (KernelSet::Lr, lr.0)];
     // The first of equals: the tree shaped with `all`.
-    let [all, lr] = by_kernel_set;
-    let (_, bvh, mut choice, set) = if lr.0 < all.0 { lr } else { all };
+    let (cost, bvh, mut choice, set) = if lr.0 < all.0 { lr } else { all };
     choice.shaped_with = set;
-    choice.by_kernel_set = costs.to_vec();
-    Ok((bvh, choice))
+    choice.by_kernel_set = by_kernel_set;
+    Ok((bvh, cost, choice))
+}
+
+/// The box and triangle tests of `rays` through `bvh`, priced at the
+/// build's costs: the SRDH paper's `C(root, r)` summed over the rays, which
+/// the traversal's counts equal (the kernels' tests check it), so the rays
+/// are traced rather than the model solved, for a fraction of the time.
+fn training_cost(bvh: &Bvh, rays: &[Ray], config: &BakeConfig) -> f64 {
+    let (counts, _) = count(&bvh.view(), rays);
+    let costs = config.costs();
+    costs.box_test * counts.stats.nodes as f64 + costs.triangle_test * counts.stats.triangles as f64
 }
 
 /// Wall-clock seconds of each stage of a bake; zero for stages the method
@@ -266,6 +309,7 @@ fn trained_stages(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::kernels::model_costs;
     use crate::scene::{Camera, Light};
     use srdh_core::Triangle;
 
@@ -277,8 +321,13 @@ mod tests {
         let mut kept_lr = 0;
         for seed in 0..6 {
             let scene = crate::procedural::city(3000, seed);
+            // The restructured trees only: the fallback has its own test.
             let config = BakeConfig {
                 train_res: 8,
+                srdh: SrdhConfig {
+                    fallback: Fallback::None,
+                    ..SrdhConfig::default()
+                },
                 ..BakeConfig::default()
             };
             let sah = build_sah(&scene.triangles, &config.srdh.sah).unwrap();
@@ -338,6 +387,51 @@ mod tests {
             (1..6).contains(&kept_lr),
             "the lr-shaped tree was kept {kept_lr} times of 6"
         );
+    }
+
+    /// The stage keeps the SAH tree with kernels chosen from the rays (the
+    /// `ordered` tree) exactly where it costs the training rays less than
+    /// the restructured tree, and reports both costs; `Fallback::None`
+    /// keeps the restructured tree.
+    #[test]
+    fn the_sah_tree_is_kept_where_the_training_rays_find_it_cheaper() {
+        let mut kept = 0;
+        for seed in 15..=18 {
+            let scene = crate::procedural::city(3000, seed);
+            let config = BakeConfig {
+                train_res: 8,
+                ..BakeConfig::default()
+            };
+            let sah = build_sah(&scene.triangles, &config.srdh.sah).unwrap();
+            let rays = shadow_rays(&scene, &sah.view(), config.train_res, config.train_seed);
+            let hits = AllHits::trace(&sah, &rays);
+            let without = BakeConfig {
+                srdh: SrdhConfig {
+                    fallback: Fallback::None,
+                    ..config.srdh
+                },
+                ..config
+            };
+            let (restructured, choice) = srdh_stage(&scene.triangles, &sah, &rays, &hits, &without).unwrap();
+            assert!(choice.against_sah_tree.is_none() && !choice.kept_sah_tree);
+            let sah_ordered = ordered(&sah, &rays, &hits, &config);
+            // The costs as the paper's model gives them, not as the stage counts them.
+            let cost = |bvh: &Bvh| model_costs(bvh, &rays, &hits, config.costs()).iter().sum::<f64>();
+            let costs = (cost(&restructured), cost(&sah_ordered));
+            let (bvh, choice) = srdh_stage(&scene.triangles, &sah, &rays, &hits, &config).unwrap();
+            assert_eq!(choice.against_sah_tree, Some(costs), "seed {seed}");
+            assert_eq!(choice.kept_sah_tree, costs.1 < costs.0, "seed {seed}");
+            let expected = if choice.kept_sah_tree {
+                &sah_ordered
+            } else {
+                &restructured
+            };
+            assert!(bvh.nodes() == expected.nodes(), "seed {seed}");
+            assert_eq!(bvh.source_index(), expected.source_index(), "seed {seed}");
+            kept += usize::from(choice.kept_sah_tree);
+        }
+        // The seeds are chosen so that the fallback happens, and not always.
+        assert!((1..4).contains(&kept), "the SAH tree was kept {kept} times of 4");
     }
 
     /// A pre-render's rays, given, bake exactly the tree the pre-render does,

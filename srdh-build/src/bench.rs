@@ -180,6 +180,19 @@ pub struct KeptShapings {
     pub srdh_perfect: Option<&'static str>,
 }
 
+/// Whether each SRDH build kept the SAH tree with kernels chosen from its
+/// rays, which they found cheaper than the restructured tree (see
+/// [`crate::bake::srdh_stage`]).
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct KeptSahTree {
+    /// `srdh-lr`.
+    pub srdh_lr: bool,
+    /// `srdh-all`.
+    pub srdh_all: bool,
+    /// `srdh-perfect`, when it was built.
+    pub srdh_perfect: Option<bool>,
+}
+
 /// One method's results on the test rays.
 #[derive(Clone, Debug, Serialize)]
 pub struct MethodResult {
@@ -232,6 +245,8 @@ pub struct BenchReport {
     /// The kernel set each SRDH build with the `all` kernels was shaped
     /// with; `None` unless both were tried.
     pub shapings_kept: Option<KeptShapings>,
+    /// Which SRDH builds kept the SAH tree.
+    pub sah_tree_kept: KeptSahTree,
 }
 
 impl BenchReport {
@@ -395,6 +410,7 @@ pub fn run_bench(
     let mut kept_axes = KeptKernelAxes::default();
     let mut kept_estimates = KeptEstimates::default();
     let mut kept_shapings = KeptShapings::default();
+    let mut kept_sah_tree = KeptSahTree::default();
     let srdh = |rays: &[Ray], hits: &AllHits, set: KernelSet| {
         srdh_stage(&scene.triangles, &sah, rays, hits, &bake(set))
     };
@@ -403,6 +419,7 @@ pub fn run_bench(
     stages.srdh_lr_s = srdh_lr_s;
     let (lr, choice) = lr?;
     kept.srdh_lr = choice.kept.hit_exponent;
+    kept_sah_tree.srdh_lr = choice.kept_sah_tree;
     kept_estimates.srdh_lr = choice.estimate_name();
     candidates.push(Candidate {
         name: "srdh-lr",
@@ -417,6 +434,7 @@ pub fn run_bench(
     kept_axes.srdh_all = choice.kernel_axes_name();
     kept_estimates.srdh_all = choice.estimate_name();
     kept_shapings.srdh_all = choice.shaped_with.name();
+    kept_sah_tree.srdh_all = choice.kept_sah_tree;
     candidates.push(Candidate {
         name: "srdh-all",
         bvh: all,
@@ -457,6 +475,7 @@ pub fn run_bench(
         kept_axes.srdh_perfect = Some(choice.kernel_axes_name());
         kept_estimates.srdh_perfect = Some(choice.estimate_name());
         kept_shapings.srdh_perfect = Some(choice.shaped_with.name());
+        kept_sah_tree.srdh_perfect = Some(choice.kept_sah_tree);
         candidates.push(Candidate {
             name: "srdh-perfect",
             bvh: perfect,
@@ -526,6 +545,7 @@ pub fn run_bench(
         kernel_axes_kept: kept_axes,
         estimates_kept: (config.srdh.two_level_levels > 0).then_some(kept_estimates),
         shapings_kept: (config.srdh.top_kernels == TopKernels::Both).then_some(kept_shapings),
+        sah_tree_kept: kept_sah_tree,
     })
 }
 

@@ -61,6 +61,12 @@
 //!   them to any axis. Pricing them on every axis while shaping is an option:
 //!   it helps where the rays part by their heading on another axis
 //!   (sponza), at a second set of tops.
+//! - **A restructured tree that does not pay** ([`Fallback`]): the greedy
+//!   build prices by estimates, and on a large scene that few rays sample
+//!   (the procedural city) its finished tree can cost its own training rays
+//!   more than the SAH tree with kernels chosen from them; the stage then
+//!   keeps that (`ordered`) tree, made alongside
+//!   ([`crate::bake::srdh_stage`]). It never does on the shared scenes.
 //!
 //! Pricing all `bins − 1` splits × kernels on an axis takes one pass over the
 //! node's rays plus `O(bins)`: each ray's contribution is a step function of
@@ -173,6 +179,31 @@ pub struct SrdhConfig {
     /// Which kernel sets shape a tree with [`KernelSet::All`]
     /// ([`crate::bake::srdh_stage`]).
     pub top_kernels: TopKernels,
+    /// What [`crate::bake::srdh_stage`] keeps where the restructured tree
+    /// costs the training rays more.
+    pub fallback: Fallback,
+}
+
+/// What the SRDH stage keeps where its restructured tree costs the training
+/// rays more than the SAH tree does with kernels chosen from them.
+///
+/// The greedy build prices each split by an estimate, and where the rays are
+/// few against the scene's size (the procedural city: a few hundred rays, a
+/// sun and a sky lighting a grid of buildings) the finished tree can cost its
+/// own training rays more than the SAH tree with chosen kernels does: 3 of 24
+/// cities of 50k–500k triangles at 16×16, where the test rays' cost falls
+/// from +3.4% to −4.0%, +2.4% to −5.9% and −2.7% to −3.4% against the best
+/// fixed SAH order (docs/results.md, "Where the SRDH build fails"). On the
+/// shared scenes at 16×16 the restructured tree costs the training rays
+/// 16–41% less (the demo's 4% less), and no build there from 4×4 to 32×32
+/// kept the SAH tree.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Fallback {
+    /// The SAH tree with kernels chosen from the rays (`ordered`), made
+    /// alongside the SRDH tree, where the training rays find it cheaper.
+    Ordered,
+    /// The restructured tree always, as the paper builds.
+    None,
 }
 
 /// The kernel sets an SRDH tree with [`KernelSet::All`] is shaped with.
@@ -385,6 +416,7 @@ impl Default for SrdhConfig {
             two_level_levels: 3,
             two_level_tops: TwoLevelTops::BelowOne,
             top_kernels: TopKernels::Same,
+            fallback: Fallback::Ordered,
         }
     }
 }
@@ -506,6 +538,13 @@ pub struct TopChoice {
     /// triangle tests of the training rays on it after the kernel re-choice
     /// (`all` first); empty otherwise.
     pub by_kernel_set: Vec<(KernelSet, f64)>,
+    /// The box and triangle tests of the training rays on the finished
+    /// tree and on the SAH tree with kernels chosen from them, when
+    /// [`crate::bake::srdh_stage`] weighed the two.
+    pub against_sah_tree: Option<(f64, f64)>,
+    /// Whether the stage kept the SAH tree, the cheaper for the training
+    /// rays; the tops above were then shaped and not kept.
+    pub kept_sah_tree: bool,
 }
 
 impl TopChoice {
@@ -674,6 +713,8 @@ pub fn build_srdh_reported(
         shaped,
         shaped_with: config.kernels,
         by_kernel_set: Vec::new(),
+        against_sah_tree: None,
+        kept_sah_tree: false,
     };
     let root = top
         .root

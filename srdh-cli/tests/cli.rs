@@ -861,6 +861,37 @@ fn given_training_rays_bake_and_bench_as_their_pre_render_does() {
     assert!(!x.exists());
 }
 
+/// Where the restructured tree costs its training rays more (this city, 8×8),
+/// the default bake is byte for byte `--method ordered`'s, and says so;
+/// `--fallback none` keeps the restructured tree.
+#[test]
+fn a_restructured_tree_that_does_not_pay_falls_back_to_the_ordered_sah_tree() {
+    let f = Fixture::new();
+    let bake = |out: &Path, extra: &[&str]| {
+        let mut args: Vec<&OsStr> = ["bake", "--procedural", "city:3000:17", "--train-res", "8", "-o"]
+            .iter()
+            .map(OsStr::new)
+            .collect();
+        args.push(out.as_os_str());
+        args.extend(extra.iter().map(OsStr::new));
+        ok(args)
+    };
+    let (fallen_back, ordered, restructured) = (f.path("a.srdh"), f.path("b.srdh"), f.path("c.srdh"));
+    let out = bake(&fallen_back, &[]);
+    assert!(
+        out.contains("finished trees, tests per training ray: SRDH "),
+        "{out}"
+    );
+    assert!(out.contains("kept the SAH tree"), "{out}");
+    bake(&ordered, &["--method", "ordered"]);
+    let out = bake(&restructured, &["--fallback", "none"]);
+    assert!(!out.contains("finished trees"), "{out}");
+    let read = |p: &Path| std::fs::read(p).unwrap();
+    assert_eq!(read(&fallen_back), read(&ordered));
+    assert_ne!(read(&restructured), read(&ordered));
+    read_blob(&restructured).unwrap();
+}
+
 #[test]
 fn demo_export_writes_a_scene_that_bakes() {
     let f = Fixture::new();
@@ -987,6 +1018,9 @@ fn bench_writes_its_json_report_and_chart() {
     let report = read_json(&json);
     assert_eq!(report["methods"].as_array().unwrap().len(), 11);
     assert_eq!(report["stage_ratios"]["rounds"], 3);
+    for build in ["srdh_lr", "srdh_all", "srdh_perfect"] {
+        assert!(report["sah_tree_kept"][build].is_boolean(), "{build}");
+    }
     let svg = std::fs::read_to_string(&chart).unwrap();
     assert!(
         svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"),

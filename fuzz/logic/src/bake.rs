@@ -9,7 +9,8 @@ use srdh_build::blob::encode_blob;
 use srdh_build::sah::{build_sah, BuildError, SahConfig, MAX_BINS};
 use srdh_build::scene::{Camera, Light, Scene};
 use srdh_build::srdh::{
-    build_srdh, CostModel, KernelAxes, KernelSet, LeafRule, LookAhead, SrdhConfig, TopKernels, TwoLevelTops,
+    build_srdh, CostModel, Fallback, KernelAxes, KernelSet, LeafRule, LookAhead, SrdhConfig, TopKernels,
+    TwoLevelTops,
 };
 use srdh_build::tree::Bvh;
 use srdh_core::{BvhView, Kernel, PreparedRay, Ray, Triangle, MAX_DEPTH, MAX_LEAF_TRIANGLES};
@@ -130,7 +131,9 @@ pub mod flags {
 /// bit 7 the tops it shapes: those below exponent 1, or every top both ways);
 /// the first `(train & 0x7f) % (rays + 1)` rays train the SRDH build, and
 /// bit 7 of `train` has it shaped with both kernel sets
-/// ([`srdh_build::srdh::TopKernels::Both`]). `look` sets the
+/// ([`srdh_build::srdh::TopKernels::Both`]); bit 7 of `sah_weight` (which
+/// picks the weight modulo its table) turns the stage's fallback to the SAH
+/// tree off ([`srdh_build::srdh::Fallback::None`]). `look` sets the
 /// SRDH build's look-ahead: bits 0–2 its candidates minus one, bits 3–7 its
 /// least share of the rays, in 31ths (its largest node is the default, 64).
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
@@ -315,6 +318,11 @@ impl BakeCase {
                 LeafRule::Rays
             } else {
                 LeafRule::Sah
+            },
+            fallback: if self.sah_weight & 0x80 != 0 {
+                Fallback::None
+            } else {
+                Fallback::Ordered
             },
         }
     }

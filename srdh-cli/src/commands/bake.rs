@@ -9,7 +9,8 @@ use srdh_build::blob::{check_fits, write_blob};
 use srdh_build::rayfile::read_rays;
 use srdh_build::sah::SahConfig;
 use srdh_build::srdh::{
-    CostModel, HitExponents, KernelAxes, KernelSet, LeafRule, LookAhead, SrdhConfig, TopKernels, TwoLevelTops,
+    CostModel, Fallback, HitExponents, KernelAxes, KernelSet, LeafRule, LookAhead, SrdhConfig, TopKernels,
+    TwoLevelTops,
 };
 use srdh_core::Kernel;
 use std::path::PathBuf;
@@ -137,6 +138,21 @@ pub struct BuildArgs {
     /// Which kernel sets shape an SRDH tree with `--kernels all`.
     #[arg(long, value_enum, default_value_t = TopKernelsArg::Same)]
     pub top_kernels: TopKernelsArg,
+    /// What the SRDH stage keeps where its restructured tree costs the
+    /// training rays more than the SAH tree with kernels chosen from them.
+    #[arg(long, value_enum, default_value_t = FallbackArg::Ordered)]
+    pub fallback: FallbackArg,
+}
+
+/// What the SRDH stage keeps where its restructured tree costs the training
+/// rays more.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum FallbackArg {
+    /// The SAH tree with kernels chosen from the rays (as `--method
+    /// ordered` bakes it), made alongside, where the rays find it cheaper.
+    Ordered,
+    /// The restructured tree always, as the paper builds.
+    None,
 }
 
 /// Which kernel sets shape an SRDH tree with `--kernels all`.
@@ -229,6 +245,10 @@ impl BuildArgs {
             top_kernels: match self.top_kernels {
                 TopKernelsArg::Same => TopKernels::Same,
                 TopKernelsArg::Both => TopKernels::Both,
+            },
+            fallback: match self.fallback {
+                FallbackArg::Ordered => Fallback::Ordered,
+                FallbackArg::None => Fallback::None,
             },
             two_level_levels: self.two_level_estimate as usize,
             two_level_tops: match self.two_level_tops {
@@ -374,6 +394,18 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
                         choice.by_kernel_set.iter().map(|&(set, c)| (set.name(), c)),
                         per_ray
                     )
+                ));
+            }
+            if let Some((restructured, sah_tree)) = choice.against_sah_tree {
+                stages.push_str(&format!(
+                    "; finished trees, tests per training ray: SRDH {:.2}, SAH with kernels {:.2}, kept {}",
+                    restructured * per_ray,
+                    sah_tree * per_ray,
+                    if choice.kept_sah_tree {
+                        "the SAH tree"
+                    } else {
+                        "the SRDH tree"
+                    }
                 ));
             }
         }

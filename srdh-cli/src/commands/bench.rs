@@ -203,6 +203,21 @@ pub fn print_report(report: &BenchReport, trained_on: &str) {
             perfect(kept.srdh_perfect)
         );
     }
+    let kept = &report.sah_tree_kept;
+    let kept_sah_tree: Vec<&str> = [
+        ("srdh-lr", kept.srdh_lr),
+        ("srdh-all", kept.srdh_all),
+        ("srdh-perfect", kept.srdh_perfect.unwrap_or(false)),
+    ]
+    .iter()
+    .filter_map(|&(name, kept)| kept.then_some(name))
+    .collect();
+    if !kept_sah_tree.is_empty() {
+        println!(
+            "kept the SAH tree with kernels chosen from the rays (the restructured tree cost them more): {}",
+            kept_sah_tree.join(", ")
+        );
+    }
     println!("cost = box tests + triangle tests per ray; \"vs best\" compares with the cheapest fixed-order SAH baseline");
 }
 
