@@ -810,6 +810,7 @@ fn given_training_rays_bake_and_bench_as_their_pre_render_does() {
         out.contains(&format!("trained on {count} rays (from {})", rays.display())),
         "{out}"
     );
+    assert!(out.contains("training rays given, all-hits"), "{out}");
     assert_eq!(given["train_rays"].as_u64(), Some(count as u64));
     let costs = |report: &serde_json::Value| -> Vec<(String, f64)> {
         report["methods"]

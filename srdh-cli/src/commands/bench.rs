@@ -90,8 +90,8 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     };
     let report = run_bench(&scene, &name, &config, &mut Spinner::new())?;
     let trained_on = match &args.train_rays {
-        Some(path) => format!("from {}", path.display()),
-        None => pre_render(args.train_res),
+        Some(path) => TrainedOn::File(path),
+        None => TrainedOn::PreRender(args.train_res),
     };
     print_report(&report, &trained_on);
     if let Some(path) = &args.json {
@@ -114,13 +114,25 @@ pub fn scene_name(path: &Path) -> String {
     }
 }
 
-/// Where the training rays came from, for [`print_report`]: an N×N pre-render.
-pub fn pre_render(train_res: u32) -> String {
-    format!("{train_res}×{train_res} pre-render")
+/// Where the training rays came from, for [`print_report`].
+pub enum TrainedOn<'a> {
+    /// An N×N pre-render.
+    PreRender(u32),
+    /// A ray file (`--train-rays`).
+    File(&'a Path),
 }
 
-/// The comparison table; `trained_on` says where the training rays came from.
-pub fn print_report(report: &BenchReport, trained_on: &str) {
+impl std::fmt::Display for TrainedOn<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            TrainedOn::PreRender(n) => write!(f, "{n}×{n} pre-render"),
+            TrainedOn::File(path) => write!(f, "from {}", path.display()),
+        }
+    }
+}
+
+/// The comparison table.
+pub fn print_report(report: &BenchReport, trained_on: &TrainedOn<'_>) {
     println!(
         "{}: {} triangles; {} test rays, {:.1}% occluded; trained on {} rays ({trained_on})",
         report.scene,
@@ -157,10 +169,13 @@ pub fn print_report(report: &BenchReport, trained_on: &str) {
     }
     let s = &report.stages;
     let all = s.sah_s + s.train_rays_s + s.all_hits_s + s.srdh_all_s;
+    let training = match trained_on {
+        TrainedOn::PreRender(_) => format!("training render {:.3} s", s.train_rays_s),
+        TrainedOn::File(_) => "training rays given".to_owned(),
+    };
     println!(
-        "stages: SAH {:.3} s, training render {:.3} s, all-hits {:.3} s, SRDH(all) {:.3} s = {:.2}× SAH; all preprocessing {:.3} s = {:.2}× SAH",
+        "stages: SAH {:.3} s, {training}, all-hits {:.3} s, SRDH(all) {:.3} s = {:.2}× SAH; all preprocessing {:.3} s = {:.2}× SAH",
         s.sah_s,
-        s.train_rays_s,
         s.all_hits_s,
         s.srdh_all_s,
         s.srdh_all_s / s.sah_s,

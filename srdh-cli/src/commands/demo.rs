@@ -1,6 +1,6 @@
 //! `srdh demo`: the main job on the embedded default scene.
 
-use super::bench::{pre_render, print_report, Spinner};
+use super::bench::{print_report, Spinner, TrainedOn};
 use anyhow::Context;
 use srdh_build::atomic::write_atomic;
 use srdh_build::bench::{run_bench, BenchConfig};
@@ -52,6 +52,6 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         ..BenchConfig::default()
     };
     let report = run_bench(&scene, "demo bedroom", &config, &mut Spinner::new())?;
-    print_report(&report, &pre_render(args.train_res));
+    print_report(&report, &TrainedOn::PreRender(args.train_res));
     Ok(())
 }
