@@ -313,6 +313,16 @@ mod tests {
     use crate::scene::{Camera, Light};
     use srdh_core::Triangle;
 
+    /// A 3,000-triangle city, its SAH tree under `config`, the rays of its
+    /// `config.train_res` pre-render and their hits.
+    fn trained_city(seed: u64, config: &BakeConfig) -> (Scene, Bvh, Vec<Ray>, AllHits) {
+        let scene = crate::procedural::city(3000, seed);
+        let sah = build_sah(&scene.triangles, &config.srdh.sah).unwrap();
+        let rays = shadow_rays(&scene, &sah.view(), config.train_res, config.train_seed);
+        let hits = AllHits::trace(&sah, &rays);
+        (scene, sah, rays, hits)
+    }
+
     /// With both shapings the stage keeps, of the tree shaped with `all` and
     /// the one shaped with `lr` (both with kernels re-chosen from all four),
     /// the one whose training rays cost less, and reports both costs.
@@ -320,7 +330,6 @@ mod tests {
     fn both_shapings_keep_the_tree_the_training_rays_find_cheaper() {
         let mut kept_lr = 0;
         for seed in 0..6 {
-            let scene = crate::procedural::city(3000, seed);
             // The restructured trees only: the fallback has its own test.
             let config = BakeConfig {
                 train_res: 8,
@@ -330,9 +339,7 @@ mod tests {
                 },
                 ..BakeConfig::default()
             };
-            let sah = build_sah(&scene.triangles, &config.srdh.sah).unwrap();
-            let rays = shadow_rays(&scene, &sah.view(), config.train_res, config.train_seed);
-            let hits = AllHits::trace(&sah, &rays);
+            let (scene, sah, rays, hits) = trained_city(seed, &config);
             let training_cost =
                 |bvh: &Bvh| model_costs(bvh, &rays, &hits, config.costs()).iter().sum::<f64>();
             let shaped = |kernels: KernelSet| {
@@ -397,14 +404,11 @@ mod tests {
     fn the_sah_tree_is_kept_where_the_training_rays_find_it_cheaper() {
         let mut kept = 0;
         for seed in 15..=18 {
-            let scene = crate::procedural::city(3000, seed);
             let config = BakeConfig {
                 train_res: 8,
                 ..BakeConfig::default()
             };
-            let sah = build_sah(&scene.triangles, &config.srdh.sah).unwrap();
-            let rays = shadow_rays(&scene, &sah.view(), config.train_res, config.train_seed);
-            let hits = AllHits::trace(&sah, &rays);
+            let (scene, sah, rays, hits) = trained_city(seed, &config);
             let without = BakeConfig {
                 srdh: SrdhConfig {
                     fallback: Fallback::None,
@@ -438,16 +442,14 @@ mod tests {
     /// for every method; the times say where the rays came from.
     #[test]
     fn given_training_rays_bake_the_tree_their_render_bakes() {
-        let scene = crate::procedural::city(3000, 2);
+        let pre_render = BakeConfig {
+            train_res: 8,
+            ..BakeConfig::default()
+        };
+        let (scene, _, rays, hits) = trained_city(2, &pre_render);
         for method in [Method::Sah, Method::Ordered, Method::Srdh] {
-            let config = BakeConfig {
-                method,
-                train_res: 8,
-                ..BakeConfig::default()
-            };
+            let config = BakeConfig { method, ..pre_render };
             let (rendered, rendered_times) = bake_timed(&scene, &config).unwrap();
-            let sah = build_sah(&scene.triangles, &config.srdh.sah).unwrap();
-            let rays = shadow_rays(&scene, &sah.view(), config.train_res, config.train_seed);
             let (given, given_times) = bake_with_rays_timed(&scene.triangles, &rays, &config).unwrap();
             assert!(given.nodes() == rendered.nodes(), "{method:?}");
             assert_eq!(given.source_index(), rendered.source_index(), "{method:?}");
@@ -457,7 +459,6 @@ mod tests {
             if method == Method::Sah {
                 assert_eq!(counts(&given_times), (0, 0));
             } else {
-                let hits = AllHits::trace(&sah, &rays);
                 assert_eq!(counts(&given_times), (rays.len(), hits.occluded_rays()));
                 assert!((1..rays.len()).contains(&hits.occluded_rays()), "{method:?}");
             }
