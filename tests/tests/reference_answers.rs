@@ -6,7 +6,7 @@
 //! `t = tmin` / `t = tmax` (Embree excludes `tmin`). Each mismatch is
 //! classified from f64 margins, and at most 1 in 10,000 rays may differ.
 
-use srdh_build::bake::{bake, BakeConfig, Method};
+use srdh_build::bake::{bake_timed, BakeConfig, Method};
 use srdh_build::blob::encode_blob;
 use srdh_build::rayfile::{read_occ, read_rays};
 use srdh_build::scene::Scene;
@@ -127,7 +127,13 @@ fn check_scene(shared: &Path, name: &str) -> Vec<String> {
             kernels,
             ..BakeConfig::default()
         };
-        let bvh = bake(&scene, &config).unwrap();
+        let (bvh, times) = bake_timed(&scene, &config).unwrap();
+        // The SRDH bakes must test restructured trees, not the SAH tree the
+        // stage may fall back to (it never does on these scenes).
+        assert!(
+            !times.top_kept.is_some_and(|choice| choice.kept_sah_tree),
+            "{name} {method:?} {kernels:?}: the stage kept the SAH tree"
+        );
         let method = match method {
             Method::Srdh => format!("srdh-{kernels:?}").to_lowercase(),
             other => format!("{other:?}").to_lowercase(),
