@@ -15,6 +15,7 @@ use crate::tree::Bvh;
 use rayon::prelude::*;
 use serde::Serialize;
 use srdh_core::{occluded_counted_with_order, Kernel, Ray, TraversalStats};
+use std::borrow::Cow;
 use std::time::{Duration, Instant};
 
 /// What to run.
@@ -357,19 +358,21 @@ pub fn run_bench(
     let (sah, sah_s) = timed(|| build_sah(&scene.triangles, &config.srdh.sah));
     let sah = sah?;
     stages.sah_s = sah_s;
-    let (train, train_rays_s) = match &config.train_rays {
-        Some(rays) => (rays.clone(), 0.0),
+    // Given rays are read in place, not copied.
+    let (train, train_rays_s): (Cow<'_, [Ray]>, f64) = match &config.train_rays {
+        Some(rays) => (Cow::Borrowed(rays), 0.0),
         None => {
             progress.stage("rendering the training rays");
-            timed(|| shadow_rays(scene, &sah.view(), config.train_res, config.train_seed))
+            let (rays, s) = timed(|| shadow_rays(scene, &sah.view(), config.train_res, config.train_seed));
+            (Cow::Owned(rays), s)
         }
     };
     stages.train_rays_s = train_rays_s;
-    let test_rays = match &config.test_rays {
-        Some(rays) => rays.clone(),
+    let test_rays: Cow<'_, [Ray]> = match &config.test_rays {
+        Some(rays) => Cow::Borrowed(rays),
         None => {
             progress.stage("rendering the test rays");
-            shadow_rays(scene, &sah.view(), config.test_res, config.test_seed)
+            Cow::Owned(shadow_rays(scene, &sah.view(), config.test_res, config.test_seed))
         }
     };
     progress.stage("all-hits trace of the training rays");
