@@ -14,6 +14,7 @@
 use crate::raygen::splitmix64;
 use crate::scene::{Camera, Light, Scene};
 use srdh_core::{Triangle, MAX_TRIANGLES};
+use std::collections::TryReserveError;
 use std::fmt;
 use std::str::FromStr;
 
@@ -142,13 +143,34 @@ impl fmt::Display for ProceduralSpec {
     }
 }
 
+/// A procedural scene whose triangles do not fit in memory.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{spec}: its {triangles} triangles need {bytes} bytes, more than can be allocated here")]
+pub struct OutOfMemory {
+    /// The spec asked for.
+    pub spec: String,
+    /// Its triangle count.
+    pub triangles: usize,
+    /// The bytes its triangle array needs.
+    pub bytes: u128,
+}
+
 impl ProceduralSpec {
     /// Generate the scene.
-    #[must_use]
-    pub fn generate(&self) -> Scene {
-        match self.kind {
-            ProceduralKind::City => city(self.triangles, self.seed),
-        }
+    ///
+    /// # Errors
+    /// [`OutOfMemory`] when its triangle array cannot be allocated (a
+    /// `city:2000M` for `city:2M` is 72 GB): an error, where an infallible
+    /// allocation would abort the process.
+    pub fn generate(&self) -> Result<Scene, OutOfMemory> {
+        let scene = match self.kind {
+            ProceduralKind::City => try_city(self.triangles, self.seed),
+        };
+        scene.map_err(|_| OutOfMemory {
+            spec: self.to_string(),
+            triangles: self.triangles,
+            bytes: self.triangles as u128 * std::mem::size_of::<Triangle>() as u128,
+        })
     }
 }
 
@@ -238,9 +260,25 @@ fn lots_per_row(triangles: usize) -> u64 {
 /// centre.
 #[must_use]
 pub fn city(triangles: usize, seed: u64) -> Scene {
+    city_in(Vec::with_capacity(triangles), triangles, seed)
+}
+
+/// [`city`], or the allocation's error where its triangle array does not
+/// fit in memory.
+///
+/// # Errors
+/// The triangle array cannot be reserved.
+pub fn try_city(triangles: usize, seed: u64) -> Result<Scene, TryReserveError> {
+    let mut array = Vec::new();
+    array.try_reserve_exact(triangles)?;
+    Ok(city_in(array, triangles, seed))
+}
+
+/// [`city`] into `array`, whose capacity holds `triangles`.
+fn city_in(array: Vec<Triangle>, triangles: usize, seed: u64) -> Scene {
     let per_row = lots_per_row(triangles);
     let mut budget = Budget {
-        triangles: Vec::with_capacity(triangles),
+        triangles: array,
         limit: triangles.saturating_sub(2),
     };
     let mut lot = 0u64;
@@ -309,6 +347,24 @@ pub fn city(triangles: usize, seed: u64) -> Scene {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A triangle array no machine can hold is an error, before any
+    /// allocation is tried (the capacity overflows), not an abort.
+    #[test]
+    fn a_city_too_big_for_memory_is_an_error() {
+        assert!(try_city(usize::MAX, 0).is_err());
+        let spec = ProceduralSpec {
+            kind: ProceduralKind::City,
+            triangles: usize::MAX,
+            seed: 7,
+        };
+        let error = spec.generate().unwrap_err();
+        assert_eq!(error.bytes, usize::MAX as u128 * 36);
+        assert!(error
+            .to_string()
+            .starts_with(&format!("city:{}:7: its", usize::MAX)));
+        assert_eq!(try_city(1000, 3).unwrap(), city(1000, 3));
+    }
 
     #[test]
     fn exact_counts_and_deterministic() {

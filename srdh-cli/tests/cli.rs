@@ -58,9 +58,13 @@ where
 /// `srdh args` fails with exactly one line on stderr, `srdh: error: …`,
 /// containing every needle, nothing on stdout, and no panic.
 fn fails(args: &[&OsStr], needles: &[&str]) {
-    let out = srdh(args);
+    one_line_error(&srdh(args), &format!("srdh {args:?}"), needles);
+}
+
+/// `out`, of the command `command`, is what [`fails`] asks for.
+fn one_line_error(out: &Output, command: &str, needles: &[&str]) {
     let stderr = text(&out.stderr);
-    let what = format!("srdh {args:?}: status {:?}, stderr {stderr:?}", out.status.code());
+    let what = format!("{command}: status {:?}, stderr {stderr:?}", out.status.code());
     assert!(!out.status.success(), "{what}");
     // Exit statuses 1 (failed) and 2 (usage); a panic would be 101, an abort
     // a signal (no code).
@@ -425,6 +429,35 @@ fn bad_options_and_outputs_are_one_line_errors() {
     let under_file = blob.join("x.srdh");
     fails(args!["bake", scene, "-o", under_file], &["is not a directory"]);
     assert!(!x.exists());
+}
+
+/// A procedural scene whose triangles cannot be allocated is a one-line
+/// error naming the bytes, not an aborted process, and writes nothing:
+/// `city:2000M` (for `city:2M`) is 72 GB of triangles, here under an 8 GiB
+/// address-space limit so that no machine tries to hold them.
+#[cfg(unix)]
+#[test]
+fn a_procedural_scene_too_big_for_memory_is_a_one_line_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let blob = dir.path().join("city.srdh");
+    let out = Command::new("sh")
+        .args(["-c", r#"ulimit -v 8388608 && exec "$0" "$@""#])
+        .arg(env!("CARGO_BIN_EXE_srdh"))
+        .args(["bake", "--procedural", "city:2000M", "-o"])
+        .arg(&blob)
+        .env("RUST_BACKTRACE", "1")
+        .output()
+        .expect("cannot run sh");
+    one_line_error(
+        &out,
+        "srdh bake --procedural city:2000M (8 GiB limit)",
+        &["city:2000000000:0", "2000000000 triangles need 72000000000 bytes"],
+    );
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        0,
+        "something was written"
+    );
 }
 
 #[test]

@@ -85,7 +85,7 @@ impl SceneArg {
     /// Load or generate the scene.
     pub fn load(&self) -> anyhow::Result<Scene> {
         match (&self.scene, &self.procedural) {
-            (_, Some(spec)) => Ok(spec.generate()),
+            (_, Some(spec)) => Ok(spec.generate()?),
             (Some(path), None) => Ok(Scene::load(path)?),
             (None, None) => bail!("no scene given"),
         }
