@@ -106,20 +106,24 @@ pub fn srdh_stage(
 ) -> Result<(Bvh, TopChoice), BuildError> {
     let fallback = config.srdh.fallback == Fallback::Ordered;
     // From the start: the tops' shaping leaves a core idle at times. Made
-    // alongside the re-choice instead, it cost the demo more time.
-    let (restructured, sah_ordered) = rayon::join(
+    // alongside the re-choice instead, it cost the demo more time. Only its
+    // cost is kept: the tree, a copy of the SAH tree, is made again in the
+    // rare case it wins rather than held while the restructured tree is
+    // (at 10M triangles the stage peaked at 3.29 GB holding it, 3.00–3.23 GB
+    // so; 2.62 GB without the fallback).
+    let (restructured, sah_cost) = rayon::join(
         || restructured(triangles, sah, rays, hits, config),
-        || fallback.then(|| ordered(sah, rays, hits, config)),
+        || fallback.then(|| training_cost(&ordered(sah, rays, hits, config), rays, config)),
     );
     let (bvh, cost, mut choice) = restructured?;
-    let Some(sah_ordered) = sah_ordered else {
+    let Some(sah_cost) = sah_cost else {
         return Ok((bvh, choice));
     };
-    let sah_cost = training_cost(&sah_ordered, rays, config);
     choice.against_sah_tree = Some((cost, sah_cost));
     if sah_cost < cost {
         choice.kept_sah_tree = true;
-        return Ok((sah_ordered, choice));
+        drop(bvh);
+        return Ok((ordered(sah, rays, hits, config), choice));
     }
     Ok((bvh, choice))
 }
