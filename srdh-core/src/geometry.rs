@@ -215,10 +215,20 @@ fn right_first_bits(negative_bits: u32) -> u32 {
 const WIDEN: f32 = 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f32::EPSILON * 0.5);
 
 /// Four `f32` lanes, 16-byte aligned, for one aligned SIMD load: `x, y, z`
-/// and a lane no test reads.
+/// and a lane no test reads ([`UNREAD_LANE`]).
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(16))]
 struct Lanes([f32; 4]);
+
+/// The fourth lane of a ray's origin and inverse direction. The box test
+/// loads a node's corners as four lanes, and the fourth holds the node's
+/// index or meta word: a small integer, so a subnormal `f32`. With 0 here
+/// `(word − 0)·0` computes a subnormal on every box test, which x86 cores
+/// may finish in a slow microcode assist; with 1 the lane is `(word − 1)·1
+/// = −1`, never subnormal. The same instructions, and on an
+/// AMD EPYC (Zen 3) `srdh trace` ran 1.2–2.5× the rays per second
+/// (docs/results.md, "What made the traversal loop faster").
+const UNREAD_LANE: f32 = 1.0;
 
 /// The widening of [`WIDEN`] as one product per extreme, for rays with
 /// `tmin >= 0` (shadow rays, primary rays): `1 ∓ 2⁻²⁰`, exact in `f32`.
@@ -290,9 +300,9 @@ impl PreparedRay {
         let [ox, oy, oz] = ray.origin;
         let [dx, dy, dz] = ray.dir;
         PreparedRay {
-            origin: Lanes([ox, oy, oz, 0.0]),
+            origin: Lanes([ox, oy, oz, UNREAD_LANE]),
             dir,
-            inv_dir: Lanes([slab_inverse(dx), slab_inverse(dy), slab_inverse(dz), 0.0]),
+            inv_dir: Lanes([slab_inverse(dx), slab_inverse(dy), slab_inverse(dz), UNREAD_LANE]),
             negative_bits,
             right_first_bits: right_first_bits(negative_bits),
             tmin: ray.tmin,
@@ -461,6 +471,30 @@ mod tests {
 
     fn ray(o: [f32; 3], d: [f32; 3]) -> PreparedRay {
         PreparedRay::new(&Ray::new(o, d, 0.0, f32::INFINITY))
+    }
+
+    /// The box test's fourth lane, a node's index or meta word read as an
+    /// `f32`, never makes a subnormal (a slow path on x86 cores) for any
+    /// word that is a subnormal or small normal float.
+    #[test]
+    fn the_unread_lane_computes_no_subnormal() {
+        let r = ray([0.5, -2.0, 3.0], [1.0, 0.0, -1e-30]);
+        let (origin, inv) = (r.origin.0[3], r.inv_dir.0[3]);
+        for word in [
+            0u32,
+            1,
+            15,
+            12_345,
+            (1 << 23) - 1,
+            1 << 23,
+            1 << 24,
+            0x0100_0000 | 0b1011,
+        ] {
+            let lane = f32::from_bits(word);
+            let difference = lane - origin;
+            assert!(difference.is_normal(), "word {word}: {difference:e}");
+            assert!((difference * inv).is_normal(), "word {word}");
+        }
     }
 
     #[test]
