@@ -2,7 +2,7 @@
 
 use crate::{Kernel, Node};
 use bytemuck::{Pod, Zeroable};
-use glam::{Vec3, Vec3A};
+use glam::{Vec3, Vec3A, Vec3Swizzles};
 
 /// A ray segment: points `origin + t·dir` with `tmin <= t <= tmax`.
 ///
@@ -114,14 +114,22 @@ impl Triangle {
         let a = Vec3A::from_array(self.v[0]) - o;
         let b = Vec3A::from_array(self.v[1]) - o;
         let c = Vec3A::from_array(self.v[2]) - o;
-        let (kx, ky, kz) = (s.kx, s.ky, s.kz);
-        // Shear and scale the vertices into the ray's coordinate frame.
-        let ax = a[kx] - s.sx * a[kz];
-        let ay = a[ky] - s.sy * a[kz];
-        let bx = b[kx] - s.sx * b[kz];
-        let by = b[ky] - s.sy * b[kz];
-        let cx = c[kx] - s.sx * c[kz];
-        let cy = c[ky] - s.sy * c[kz];
+        // Into the ray's frame, `(v[kx], v[ky], v[kz])`, by constant
+        // swizzles: a lane indexed at run time costs a trip through memory.
+        // The branch goes the same way for every triangle of a ray.
+        let (a, b, c) = match s.frame {
+            Frame::Xyz => (a, b, c),
+            Frame::Yzx => (a.yzx(), b.yzx(), c.yzx()),
+            Frame::Zxy => (a.zxy(), b.zxy(), c.zxy()),
+            Frame::Yxz => (a.yxz(), b.yxz(), c.yxz()),
+            Frame::Zyx => (a.zyx(), b.zyx(), c.zyx()),
+            Frame::Xzy => (a.xzy(), b.xzy(), c.xzy()),
+        };
+        // Shear and scale: `x − sx·z` and `y − sy·z`, one product and one
+        // difference per value, as the scalar form rounds them.
+        let shear = |v: Vec3A| v - s.scale * Vec3A::splat(v.z);
+        let (a, b, c) = (shear(a), shear(b), shear(c));
+        let (ax, ay, bx, by, cx, cy) = (a.x, a.y, b.x, b.y, c.x, c.y);
         let (u, v, w) = (cx * by - cy * bx, ax * cy - ay * cx, bx * ay - by * ax);
         // Rounding is monotonic, so each edge function has its exact sign or
         // is zero. On an edge in single precision, redo the edge functions in
@@ -185,25 +193,66 @@ fn edge_signs_agree<T: PartialOrd + Default>(u: T, v: T, w: T) -> bool {
 /// The per-ray constants of the watertight triangle test.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Shear {
-    kx: usize,
-    ky: usize,
-    kz: usize,
-    sx: f32,
-    sy: f32,
+    frame: Frame,
+    /// `(sx, sy, 0)`: `sx = d[kx]/d[kz]`, `sy = d[ky]/d[kz]`.
+    scale: Vec3A,
+}
+
+/// The axes `(kx, ky, kz)` of the ray's frame, by name: `kz` is the
+/// direction's dominant axis, and `kx`, `ky` follow it cyclically, swapped
+/// when `d[kz] < 0`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Frame {
+    Xyz,
+    Yzx,
+    Zxy,
+    Yxz,
+    Zyx,
+    Xzy,
+}
+
+impl Frame {
+    fn new(kx: usize, ky: usize) -> Frame {
+        match (kx, ky) {
+            (0, 1) => Frame::Xyz,
+            (1, 2) => Frame::Yzx,
+            (2, 0) => Frame::Zxy,
+            (1, 0) => Frame::Yxz,
+            (2, 1) => Frame::Zyx,
+            _ => Frame::Xzy,
+        }
+    }
 }
 
 /// The table of [`PreparedRay::right_first`]: bit `axis << 2 | kernel`, for
 /// a ray whose direction signs are `negative_bits`.
-fn right_first_bits(negative_bits: u32) -> u32 {
+const fn right_first_bits(negative_bits: u32) -> u32 {
     let mut bits = 0;
-    for axis in 0..3 {
+    let mut axis = 0;
+    while axis < 3 {
         let negative = (negative_bits >> axis) & 1 != 0;
-        for kernel in Kernel::ALL {
-            bits |= u32::from(kernel.right_first(negative)) << (axis << 2 | kernel as u32);
+        let mut k = 0;
+        while k < Kernel::ALL.len() {
+            let kernel = Kernel::ALL[k];
+            bits |= (kernel.right_first(negative) as u32) << (axis << 2 | kernel as u32);
+            k += 1;
         }
+        axis += 1;
     }
     bits
 }
+
+/// [`right_first_bits`] of each of the eight sign patterns, made at compile
+/// time: one load per ray instead of twelve kernel evaluations.
+const RIGHT_FIRST_TABLES: [u32; 8] = {
+    let mut tables = [0; 8];
+    let mut signs = 0;
+    while signs < 8 {
+        tables[signs] = right_first_bits(signs as u32);
+        signs += 1;
+    }
+    tables
+};
 
 /// `2·γ(3)` with `γ(n) = n·ε / (1 − n·ε)`, `ε = 2⁻²⁴`: widening the far
 /// slab distance by this relative amount makes the box test conservative
@@ -283,11 +332,8 @@ impl PreparedRay {
         }
         let sz = 1.0 / dir[kz];
         let shear = Shear {
-            kx,
-            ky,
-            kz,
-            sx: dir[kx] * sz,
-            sy: dir[ky] * sz,
+            frame: Frame::new(kx, ky),
+            scale: Vec3A::new(dir[kx] * sz, dir[ky] * sz, 0.0),
         };
         let slab_inverse = |d: f32| {
             let inv = 1.0 / d;
@@ -304,7 +350,7 @@ impl PreparedRay {
             dir,
             inv_dir: Lanes([slab_inverse(dx), slab_inverse(dy), slab_inverse(dz), UNREAD_LANE]),
             negative_bits,
-            right_first_bits: right_first_bits(negative_bits),
+            right_first_bits: RIGHT_FIRST_TABLES[(negative_bits & 0b111) as usize],
             tmin: ray.tmin,
             tmax: ray.tmax,
             shear,
@@ -494,6 +540,37 @@ mod tests {
             let difference = lane - origin;
             assert!(difference.is_normal(), "word {word}: {difference:e}");
             assert!((difference * inv).is_normal(), "word {word}");
+        }
+    }
+
+    /// Each of the six ray frames (dominant axis, either sign) finds a hit
+    /// in front of it at the right distance and misses beside it.
+    #[test]
+    fn every_ray_frame_hits_and_misses_as_it_should() {
+        let mut frames = [Frame::Xyz; 6];
+        let mut made = 0;
+        for axis in 0..3 {
+            let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
+            for sign in [1.0f32, -1.0] {
+                let mut dir = [0.0; 3];
+                (dir[axis], dir[u], dir[v]) = (sign, 0.25, -0.125);
+                let corner = |du: f32, dv: f32| {
+                    let mut p = [0.0; 3];
+                    (p[axis], p[u], p[v]) = (2.0 * sign, 0.5 + du, -0.25 + dv);
+                    p
+                };
+                let tri = Triangle::new(corner(1.0, 0.0), corner(0.0, 1.0), corner(-1.0, -1.0));
+                let hit = ray([0.0; 3], dir);
+                frames[made] = hit.shear.frame;
+                made += 1;
+                assert_eq!(tri.intersect(&hit), Some(2.0), "axis {axis}, sign {sign}");
+                let mut beside = [0.0; 3];
+                beside[u] = 1.5;
+                assert_eq!(tri.intersect(&ray(beside, dir)), None, "axis {axis}, sign {sign}");
+            }
+        }
+        for (i, frame) in frames.iter().enumerate() {
+            assert!(!frames[..i].contains(frame), "{frames:?}");
         }
     }
 
