@@ -194,7 +194,7 @@ fn edge_signs_agree<T: PartialOrd + Default>(u: T, v: T, w: T) -> bool {
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Shear {
     frame: Frame,
-    /// `(sx, sy, 0)`: `sx = d[kx]/d[kz]`, `sy = d[ky]/d[kz]`.
+    /// `(sx, sy, 0)`: `sx = d[kx]·(1/d[kz])`, `sy = d[ky]·(1/d[kz])`.
     scale: Vec3A,
 }
 
@@ -212,6 +212,8 @@ enum Frame {
 }
 
 impl Frame {
+    /// The frame whose first two axes are `kx` and `ky` (the third is the
+    /// one left; `(0, 2)` is the last case).
     fn new(kx: usize, ky: usize) -> Frame {
         match (kx, ky) {
             (0, 1) => Frame::Xyz,
@@ -275,7 +277,7 @@ struct Lanes([f32; 4]);
 /// `(word − 0)·0` computes a subnormal on every box test, which x86 cores
 /// may finish in a slow microcode assist; with 1 the lane is `(word − 1)·1
 /// = −1`, never subnormal. The same instructions, and on an
-/// AMD EPYC (Zen 3) `srdh trace` ran 1.2–2.5× the rays per second
+/// AMD EPYC (Zen 3) `srdh trace` ran 1.6–2.6× the rays per second
 /// (docs/results.md, "What made the traversal loop faster").
 const UNREAD_LANE: f32 = 1.0;
 
