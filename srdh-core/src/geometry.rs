@@ -114,17 +114,7 @@ impl Triangle {
         let a = Vec3A::from_array(self.v[0]) - o;
         let b = Vec3A::from_array(self.v[1]) - o;
         let c = Vec3A::from_array(self.v[2]) - o;
-        // Into the ray's frame, `(v[kx], v[ky], v[kz])`, by constant
-        // swizzles: a lane indexed at run time costs a trip through memory.
-        // The branch goes the same way for every triangle of a ray.
-        let (a, b, c) = match s.frame {
-            Frame::Xyz => (a, b, c),
-            Frame::Yzx => (a.yzx(), b.yzx(), c.yzx()),
-            Frame::Zxy => (a.zxy(), b.zxy(), c.zxy()),
-            Frame::Yxz => (a.yxz(), b.yxz(), c.yxz()),
-            Frame::Zyx => (a.zyx(), b.zyx(), c.zyx()),
-            Frame::Xzy => (a.xzy(), b.xzy(), c.xzy()),
-        };
+        let [a, b, c] = s.frame.permute([a, b, c]);
         // Shear and scale: `x − sx·z` and `y − sy·z`, one product and one
         // difference per value, as the scalar form rounds them.
         let shear = |v: Vec3A| v - s.scale * Vec3A::splat(v.z);
@@ -200,7 +190,8 @@ pub(crate) struct Shear {
 
 /// The axes `(kx, ky, kz)` of the ray's frame, by name: `kz` is the
 /// direction's dominant axis, and `kx`, `ky` follow it cyclically, swapped
-/// when `d[kz] < 0`.
+/// when `d[kz] < 0` (which keeps the winding, so the edge tests accept both
+/// orientations alike).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Frame {
     Xyz,
@@ -212,16 +203,32 @@ enum Frame {
 }
 
 impl Frame {
-    /// The frame whose first two axes are `kx` and `ky` (the third is the
-    /// one left; `(0, 2)` is the last case).
-    fn new(kx: usize, ky: usize) -> Frame {
-        match (kx, ky) {
-            (0, 1) => Frame::Xyz,
-            (1, 2) => Frame::Yzx,
-            (2, 0) => Frame::Zxy,
-            (1, 0) => Frame::Yxz,
-            (2, 1) => Frame::Zyx,
-            _ => Frame::Xzy,
+    /// The frame of a direction whose dominant axis is `kz`, negative there
+    /// or not.
+    fn new(kz: usize, negative: bool) -> Frame {
+        match (kz, negative) {
+            (0, false) => Frame::Yzx,
+            (0, true) => Frame::Zyx,
+            (1, false) => Frame::Zxy,
+            (1, true) => Frame::Xzy,
+            (_, false) => Frame::Xyz,
+            (_, true) => Frame::Yxz,
+        }
+    }
+
+    /// Each vector in the frame's order, `(v[kx], v[ky], v[kz])`, by
+    /// constant swizzles (a lane indexed at run time costs a trip through
+    /// memory) and one branch for all of them, which goes the same way for
+    /// every triangle of a ray.
+    #[inline(always)]
+    fn permute<const N: usize>(self, vs: [Vec3A; N]) -> [Vec3A; N] {
+        match self {
+            Frame::Xyz => vs,
+            Frame::Yzx => vs.map(|v| v.yzx()),
+            Frame::Zxy => vs.map(|v| v.zxy()),
+            Frame::Yxz => vs.map(|v| v.yxz()),
+            Frame::Zyx => vs.map(|v| v.zyx()),
+            Frame::Xzy => vs.map(|v| v.xzy()),
         }
     }
 }
@@ -324,18 +331,14 @@ impl PreparedRay {
         let negative_bits = (ray.dir[0].is_sign_negative() as u32)
             | (ray.dir[1].is_sign_negative() as u32) << 1
             | (ray.dir[2].is_sign_negative() as u32) << 2;
-        // The dominant axis becomes z; swapping x and y for a negative z keeps
-        // the winding, so the sign tests above accept both orientations alike.
+        // The dominant axis becomes z.
         let kz = dir.abs().max_position();
-        let mut kx = if kz == 2 { 0 } else { kz + 1 };
-        let mut ky = if kx == 2 { 0 } else { kx + 1 };
-        if dir[kz] < 0.0 {
-            core::mem::swap(&mut kx, &mut ky);
-        }
-        let sz = 1.0 / dir[kz];
+        let frame = Frame::new(kz, dir[kz] < 0.0);
+        let [d] = frame.permute([dir]);
+        let sz = 1.0 / d.z;
         let shear = Shear {
-            frame: Frame::new(kx, ky),
-            scale: Vec3A::new(dir[kx] * sz, dir[ky] * sz, 0.0),
+            frame,
+            scale: Vec3A::new(d.x * sz, d.y * sz, 0.0),
         };
         let slab_inverse = |d: f32| {
             let inv = 1.0 / d;
