@@ -58,13 +58,14 @@ pub enum BlobReadError {
     },
 }
 
-/// Check that a tree of `nodes` nodes and `triangles` triangles fits the
-/// format (its payload at most [`MAX_PAYLOAD_LEN`] bytes).
+/// Check that a tree of `wide` wide nodes, `nodes` nodes and `triangles`
+/// triangles fits the format (its payload at most [`MAX_PAYLOAD_LEN`]
+/// bytes).
 ///
 /// # Errors
 /// [`BlobWriteError::TooLarge`], naming the limit.
-pub fn check_fits(nodes: usize, triangles: usize) -> Result<(), BlobWriteError> {
-    let len = payload_len(nodes, triangles);
+pub fn check_fits(wide: usize, nodes: usize, triangles: usize) -> Result<(), BlobWriteError> {
+    let len = payload_len(wide, nodes, triangles);
     if len > MAX_PAYLOAD_LEN {
         return Err(BlobWriteError::TooLarge {
             nodes,
@@ -87,14 +88,18 @@ pub fn check_fits(nodes: usize, triangles: usize) -> Result<(), BlobWriteError> 
 /// [`BlobWriteError::TooLarge`] when the archive exceeds the format's limits
 /// (checked before anything is allocated).
 pub fn encode_blob(view: BvhView<'_>) -> Result<BlobBytes, BlobWriteError> {
-    let (nodes, triangles) = (view.nodes().len(), view.triangles().len());
-    check_fits(nodes, triangles)?;
+    let (wide, nodes, triangles) = (
+        view.wide_nodes().len(),
+        view.nodes().len(),
+        view.triangles().len(),
+    );
+    check_fits(wide, nodes, triangles)?;
     let too_large = |e: rkyv::rancor::Error| BlobWriteError::TooLarge {
         nodes,
         triangles,
         message: e.to_string(),
     };
-    let len = payload_len(nodes, triangles) as usize;
+    let len = payload_len(wide, nodes, triangles) as usize;
     let mut blob = BlobBytes::with_capacity(HEADER_LEN + len);
     blob.extend_from_slice(&[0; HEADER_LEN]);
     let mut blob = rkyv::api::high::to_bytes_in::<_, rkyv::rancor::Error>(&BvhSource::from(view), blob)
@@ -157,39 +162,39 @@ mod tests {
             let blob = encode_blob(bvh.view()).unwrap();
             assert_eq!(
                 (blob.len() - HEADER_LEN) as u64,
-                payload_len(bvh.nodes().len(), n),
+                payload_len(bvh.wide_nodes().len(), bvh.nodes().len(), n),
                 "{n} triangles"
             );
-            assert!(BvhView::from_bytes(&blob).is_ok());
+            if let Err(e) = BvhView::from_bytes(&blob) {
+                panic!("{n} triangles: {e}");
+            }
         }
     }
 
     #[test]
     fn too_large_trees_are_rejected_naming_the_limit() {
-        // The largest single-leaf tree: 32 + 36·t + 20 <= i32::MAX.
-        let t = ((MAX_PAYLOAD_LEN - 52) / 36) as usize;
-        assert_eq!(t, 59_652_322);
-        assert!(check_fits(1, t).is_ok());
-        let err = check_fits(1, t + 1).unwrap_err();
+        // The largest single-leaf tree: 128 + 32 + 36·t + 32 <= i32::MAX.
+        let t = ((MAX_PAYLOAD_LEN - 192) / 36) as usize;
+        assert_eq!(t, 59_652_318);
+        assert!(check_fits(1, 1, t).is_ok());
+        let err = check_fits(1, 1, t + 1).unwrap_err();
         assert!(matches!(err, BlobWriteError::TooLarge { nodes: 1, .. }), "{err}");
         let text = err.to_string();
         assert!(
             text.contains("2147483647 bytes") && text.contains("2 GiB"),
             "{text}"
         );
-        // Leaves of one triangle (2t - 1 nodes, 100 bytes per triangle):
-        // 21 474 836 triangles fit, one more does not.
-        let t = 21_474_836;
-        assert!(check_fits(2 * t - 1, t).is_ok());
-        assert!(check_fits(2 * t + 1, t + 1).is_err());
+        // Leaves of one triangle, every wide node of arity two (the most
+        // wide nodes a tree can have, t - 1): 228 bytes per triangle, so
+        // 9 418 788 triangles fit whatever the tree, one more may not.
+        let t = 9_418_788;
+        assert!(check_fits(t - 1, 2 * t - 1, t).is_ok());
+        assert!(check_fits(t, 2 * t + 1, t + 1).is_err());
         // The core's index limit is far beyond the payload limit, and the
         // size arithmetic saturates instead of wrapping.
-        assert!(check_fits(
-            2 * srdh_core::MAX_TRIANGLES as usize,
-            srdh_core::MAX_TRIANGLES as usize
-        )
-        .is_err());
-        assert_eq!(payload_len(usize::MAX, usize::MAX), u64::MAX);
+        let most = srdh_core::MAX_TRIANGLES as usize;
+        assert!(check_fits(most, 2 * most, most).is_err());
+        assert_eq!(payload_len(usize::MAX, usize::MAX, usize::MAX), u64::MAX);
     }
 
     /// A real blob at the limit: about 5 GB of memory and a minute, so only on
@@ -197,15 +202,16 @@ mod tests {
     #[test]
     #[ignore = "allocates about 5 GB"]
     fn the_largest_blob_encodes_and_one_more_triangle_is_refused() {
+        // One leaf too big for a wide slot: a wide node of chunks.
         let leaf = |count: usize| {
             let t = Triangle::new([0.0; 3], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]);
             let node = srdh_core::Node::leaf([0.0; 3], [1.0, 1.0, 0.0], 0, count as u32);
             Bvh::new(vec![node], vec![t; count], (0..count as u32).collect()).unwrap()
         };
-        let most = ((MAX_PAYLOAD_LEN - 52) / 36) as usize;
+        let most = ((MAX_PAYLOAD_LEN - 192) / 36) as usize;
         let bvh = leaf(most);
         let blob = encode_blob(bvh.view()).unwrap();
-        assert_eq!(blob.len() as u64, HEADER_LEN as u64 + payload_len(1, most));
+        assert_eq!(blob.len() as u64, HEADER_LEN as u64 + payload_len(1, 1, most));
         assert_eq!(BvhView::from_bytes(&blob).unwrap().triangles().len(), most);
         drop((blob, bvh));
         let err = encode_blob(leaf(most + 1).view()).unwrap_err();

@@ -22,3 +22,4 @@ pub mod scene;
 pub mod srdh;
 pub mod stability;
 pub mod tree;
+pub mod wide;

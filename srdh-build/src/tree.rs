@@ -3,7 +3,7 @@
 
 use bytemuck::Zeroable;
 use glam::Vec3A;
-use srdh_core::{Axis, BvhView, Kernel, Node, TreeError, Triangle};
+use srdh_core::{Axis, BvhView, Kernel, Node, TreeError, Triangle, WideNode};
 
 /// An axis-aligned box.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -114,6 +114,10 @@ pub struct Bvh {
     triangles: Vec<Triangle>,
     source_index: Vec<u32>,
     depth: u32,
+    /// The binary tree collapsed ([`crate::wide::collapse`]), made again
+    /// whenever kernels change.
+    wide: Vec<WideNode>,
+    wide_depth: u32,
 }
 
 /// Why arrays do not make a [`Bvh`].
@@ -186,13 +190,26 @@ impl Bvh {
         triangles: Vec<Triangle>,
         source_index: Vec<u32>,
     ) -> Result<Bvh, BvhError> {
-        let depth = BvhView::new(&nodes, &triangles)?.depth();
+        // `collapse` takes a valid binary tree: checked first.
+        BvhView::new(&nodes, &triangles)?;
+        let wide = crate::wide::collapse(&nodes, &triangles);
+        let view = BvhView::with_wide(&nodes, &triangles, &wide)?;
+        let (depth, wide_depth) = (view.depth(), view.wide_depth());
         Ok(Bvh {
             nodes,
             triangles,
             source_index,
             depth,
+            wide,
+            wide_depth,
         })
+    }
+
+    /// Collapse the binary tree again, after its kernels changed: the wide
+    /// tree's shape is the same, its order tables follow the kernels.
+    fn recollapse(&mut self) {
+        self.wide = crate::wide::collapse(&self.nodes, &self.triangles);
+        debug_assert!(BvhView::with_wide(&self.nodes, &self.triangles, &self.wide).is_ok());
     }
 
     /// Flatten a build tree over `input` triangles, permuted by `order`
@@ -225,10 +242,19 @@ impl Bvh {
     pub fn view(&self) -> BvhView<'_> {
         // SAFETY: the arrays are private and were validated in `Bvh::new`;
         // the only mutations keep every invariant: `set_kernels` changes the
-        // kernel bits of inner nodes (every value is valid), and
+        // kernel bits of inner nodes (every value is valid) and
         // `order_leaves_by_hits` permutes triangles within a leaf (which stay
-        // inside its box).
-        unsafe { BvhView::new_unchecked(&self.nodes, &self.triangles, self.depth) }
+        // inside its box); both collapse the binary tree again, which gives
+        // a valid wide tree for any valid binary one.
+        unsafe {
+            BvhView::with_wide_unchecked(
+                &self.nodes,
+                &self.triangles,
+                self.depth,
+                &self.wide,
+                self.wide_depth,
+            )
+        }
     }
 
     /// The nodes, root first.
@@ -331,6 +357,9 @@ impl Bvh {
                 self.triangles[i] = triangle;
             }
         }
+        // A leaf too big for one wide slot is chunked with tight boxes,
+        // which the new order may break.
+        self.recollapse();
     }
 
     /// Replace every inner node's kernel and kernel axis by
@@ -342,6 +371,7 @@ impl Bvh {
                 *node = node.with_kernel_on(kernel, axis);
             }
         }
+        self.recollapse();
     }
 
     /// Replace every inner node's kernel by `kernel(node_index, node)`.
@@ -351,6 +381,13 @@ impl Bvh {
                 *node = node.with_kernel(kernel(i, node));
             }
         }
+        self.recollapse();
+    }
+
+    /// The wide nodes, root first.
+    #[must_use]
+    pub fn wide_nodes(&self) -> &[WideNode] {
+        &self.wide
     }
 }
 

@@ -32,11 +32,12 @@ enum Command {
     /// output removes such leftovers once they are ten minutes old (a
     /// younger one may belong to a bake still running).
     ///
-    /// Limits: a blob's payload is at most 2 GiB (i32::MAX bytes), 32 bytes
-    /// per node and 36 per triangle. Trees of typical scenes have about one
-    /// node per triangle (leaves of about two), 68 bytes per triangle, so
-    /// about 31 million triangles fit; 21 474 836 fit whatever the tree. A
-    /// bake whose smallest possible tree cannot fit is refused before it
+    /// Limits: a blob's payload is at most 2 GiB (i32::MAX bytes): 36 bytes
+    /// per triangle, 32 per binary node and 128 per wide node. Trees of
+    /// typical scenes have about one binary node per triangle (leaves of
+    /// about two) and a sixth of a wide node, about 89 bytes per triangle,
+    /// so about 24 million triangles fit; 9 418 788 fit whatever the tree.
+    /// A bake whose smallest possible tree cannot fit is refused before it
     /// starts, and one whose tree turns out too large before writing.
     Bake(commands::bake::Args),
     /// Generate the shadow rays of an N×N render of a scene (a `*.rays` file).

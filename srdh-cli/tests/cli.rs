@@ -632,7 +632,10 @@ fn every_method_bakes_and_traces_the_brute_force_answers() {
                 "occluded_fraction",
                 "rays",
                 "seconds",
-                "tris_per_ray"
+                "tris_per_ray",
+                "wide_boxes_per_ray",
+                "wide_nodes_per_ray",
+                "wide_tris_per_ray"
             ]
         );
         assert_eq!(v["rays"].as_u64(), Some(expected.len() as u64));

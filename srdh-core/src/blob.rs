@@ -13,13 +13,20 @@
 //! ```
 //!
 //! All integers are little-endian. The archive is rkyv 0.8 with little-endian,
-//! aligned primitives and 32-bit relative pointers; `Node` and `Triangle` are
-//! archived as themselves, so the mapped arrays are `&[Node]` and `&[Triangle]`.
+//! aligned primitives and 32-bit relative pointers; `WideNode`, `Node` and
+//! `Triangle` are archived as themselves, so the mapped arrays are
+//! `&[WideNode]`, `&[Node]` and `&[Triangle]`. The payload holds, in this
+//! order: the wide nodes (128 bytes each, first so that they start 16-byte
+//! aligned with no padding), the binary nodes (32 bytes), the triangles (36
+//! bytes) and the 32-byte root ([`ArchivedBvh`]).
+//!
+//! Version 2 added the wide tree; a version 1 blob is refused with
+//! [`BlobError::UnsupportedVersion`], whose message says to bake it again.
 //! A blob must start at a multiple of [`BLOB_ALIGN`] bytes (`mmap` gives page
 //! alignment; a `Vec<u8>` does not promise it).
 
 use crate::view::{BvhView, TreeError};
-use crate::{Node, Triangle};
+use crate::{Node, Triangle, WideNode};
 use core::fmt;
 use rkyv::bytecheck::CheckBytes;
 use rkyv::rancor::{Failure, Fallible, Source};
@@ -34,7 +41,7 @@ compile_error!("srdh blobs are little-endian and mapped in place: big-endian tar
 /// The first eight bytes of every blob.
 pub const MAGIC: [u8; 8] = *b"SRDHBVH\0";
 /// The blob format this crate reads and writes.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 /// Bytes before the payload.
 pub const HEADER_LEN: usize = 32;
 /// Required alignment of a blob's first byte.
@@ -98,6 +105,13 @@ pub enum BlobError {
         /// Depth of the tree.
         actual: u32,
     },
+    /// The wide depth stored in the archive is not the wide tree's depth.
+    WideDepthMismatch {
+        /// Depth in the archive.
+        stored: u32,
+        /// Depth of the wide tree.
+        actual: u32,
+    },
 }
 
 impl fmt::Display for BlobError {
@@ -115,9 +129,14 @@ impl fmt::Display for BlobError {
             ),
             BlobError::BadMagic => write!(f, "not an srdh blob (bad magic bytes)"),
             BlobError::WrongEndianness => write!(f, "blob has the wrong byte order"),
-            BlobError::UnsupportedVersion { found, supported } => {
-                write!(f, "blob format version {found}, this build reads version {supported}")
-            }
+            BlobError::UnsupportedVersion { found, supported } if found < supported => write!(
+                f,
+                "blob format version {found} is older than this build's version {supported}: bake the scene again"
+            ),
+            BlobError::UnsupportedVersion { found, supported } => write!(
+                f,
+                "blob format version {found}, this build reads version {supported}: use a newer srdh, or bake the scene again with this one"
+            ),
             BlobError::ReservedNotZero => write!(f, "blob header's reserved word is not zero"),
             BlobError::ChecksumMismatch { stored, computed } => write!(
                 f,
@@ -127,6 +146,9 @@ impl fmt::Display for BlobError {
             BlobError::Tree(e) => write!(f, "invalid tree: {e}"),
             BlobError::DepthMismatch { stored, actual } => {
                 write!(f, "archive says depth {stored}, the tree has depth {actual}")
+            }
+            BlobError::WideDepthMismatch { stored, actual } => {
+                write!(f, "archive says wide depth {stored}, the wide tree has depth {actual}")
             }
         }
     }
@@ -181,7 +203,7 @@ macro_rules! archive_as_self {
         }
     )*};
 }
-archive_as_self!(Node, Triangle);
+archive_as_self!(WideNode, Node, Triangle);
 
 /// The archive root: what the payload holds.
 #[derive(Portable, CheckBytes)]
@@ -189,12 +211,18 @@ archive_as_self!(Node, Triangle);
 #[bytecheck(crate = rkyv::bytecheck)]
 #[repr(C)]
 pub struct ArchivedBvh {
+    /// Wide nodes in preorder, root first, over the same triangles. (The
+    /// fields are in the order of the arrays in the payload, the order in
+    /// which rkyv's validator claims them.)
+    pub wide: ArchivedVec<WideNode>,
     /// Nodes in pair preorder, root first.
     pub nodes: ArchivedVec<Node>,
     /// Triangles in leaf order.
     pub triangles: ArchivedVec<Triangle>,
     /// Levels of the tree, checked against the tree on load.
     pub depth: rkyv::Archived<u32>,
+    /// Levels of the wide tree, checked against it on load.
+    pub wide_depth: rkyv::Archived<u32>,
 }
 
 /// The serialisable form of a validated tree, archived as an [`ArchivedBvh`].
@@ -215,17 +243,20 @@ impl<'a> From<BvhView<'a>> for BvhSource<'a> {
 /// reach 2 GiB.
 pub const MAX_PAYLOAD_LEN: u64 = i32::MAX as u64;
 
-/// Bytes of the archive root: two `ArchivedVec`s (offset and length each) and
-/// the depth.
-const ROOT_LEN: u64 = 20;
+/// Bytes of the archive root: three `ArchivedVec`s (offset and length each)
+/// and the two depths.
+const ROOT_LEN: u64 = 32;
 
-/// Payload bytes of a tree of `nodes` nodes and `triangles` triangles: the
-/// node array (32 bytes each), the triangle array (36 bytes each) and the
-/// 20-byte root. Everything is 4-byte aligned, so there is no padding.
+/// Payload bytes of a tree of `wide` wide nodes, `nodes` nodes and
+/// `triangles` triangles: the wide array (128 bytes each) at the start,
+/// whose alignment of 16 it keeps, the node array (32 bytes each), the
+/// triangle array (36 bytes each) and the 32-byte root, each 4-byte aligned
+/// after the last: no padding anywhere.
 #[must_use]
-pub const fn payload_len(nodes: usize, triangles: usize) -> u64 {
-    (nodes as u64)
-        .saturating_mul(core::mem::size_of::<Node>() as u64)
+pub const fn payload_len(wide: usize, nodes: usize, triangles: usize) -> u64 {
+    (wide as u64)
+        .saturating_mul(core::mem::size_of::<WideNode>() as u64)
+        .saturating_add((nodes as u64).saturating_mul(core::mem::size_of::<Node>() as u64))
         .saturating_add((triangles as u64).saturating_mul(core::mem::size_of::<Triangle>() as u64))
         .saturating_add(ROOT_LEN)
 }
@@ -252,14 +283,9 @@ impl core::error::Error for PayloadTooLarge {}
 
 /// Resolver of [`BvhSource`].
 pub struct BvhResolver {
+    wide: VecResolver,
     nodes: VecResolver,
     triangles: VecResolver,
-}
-
-impl BvhSource<'_> {
-    fn depth(&self) -> u32 {
-        self.view.depth()
-    }
 }
 
 impl Archive for BvhSource<'_> {
@@ -267,10 +293,12 @@ impl Archive for BvhSource<'_> {
     type Resolver = BvhResolver;
 
     fn resolve(&self, resolver: BvhResolver, out: Place<ArchivedBvh>) {
-        rkyv::munge::munge!(let ArchivedBvh { nodes, triangles, depth } = out);
+        rkyv::munge::munge!(let ArchivedBvh { wide, nodes, triangles, depth, wide_depth } = out);
         ArchivedVec::resolve_from_slice(self.view.nodes(), resolver.nodes, nodes);
         ArchivedVec::resolve_from_slice(self.view.triangles(), resolver.triangles, triangles);
-        self.depth().resolve((), depth);
+        ArchivedVec::resolve_from_slice(self.view.wide_nodes(), resolver.wide, wide);
+        self.view.depth().resolve((), depth);
+        self.view.wide_depth().resolve((), wide_depth);
     }
 }
 
@@ -282,13 +310,16 @@ where
     /// [`PayloadTooLarge`] (before writing anything) for a tree past the
     /// format's size, and the serializer's own errors.
     fn serialize(&self, serializer: &mut S) -> Result<BvhResolver, S::Error> {
-        let len = payload_len(self.view.nodes().len(), self.view.triangles().len());
+        let v = &self.view;
+        let len = payload_len(v.wide_nodes().len(), v.nodes().len(), v.triangles().len());
         if len > MAX_PAYLOAD_LEN {
             return Err(S::Error::new(PayloadTooLarge { len }));
         }
+        // The wide array first: see the module docs' layout.
         Ok(BvhResolver {
-            nodes: ArchivedVec::serialize_from_slice(self.view.nodes(), serializer)?,
-            triangles: ArchivedVec::serialize_from_slice(self.view.triangles(), serializer)?,
+            wide: ArchivedVec::serialize_from_slice(v.wide_nodes(), serializer)?,
+            nodes: ArchivedVec::serialize_from_slice(v.nodes(), serializer)?,
+            triangles: ArchivedVec::serialize_from_slice(v.triangles(), serializer)?,
         })
     }
 }
@@ -381,11 +412,21 @@ impl<'a> BvhView<'a> {
         let payload = payload(bytes)?;
         let archived =
             rkyv::api::low::access::<ArchivedBvh, Failure>(payload).map_err(|_| BlobError::InvalidArchive)?;
-        let view = BvhView::new(archived.nodes.as_slice(), archived.triangles.as_slice())?;
+        let view = BvhView::with_wide(
+            archived.nodes.as_slice(),
+            archived.triangles.as_slice(),
+            archived.wide.as_slice(),
+        )?;
         if view.depth() != archived.depth.to_native() {
             return Err(BlobError::DepthMismatch {
                 stored: archived.depth.to_native(),
                 actual: view.depth(),
+            });
+        }
+        if view.wide_depth() != archived.wide_depth.to_native() {
+            return Err(BlobError::WideDepthMismatch {
+                stored: archived.wide_depth.to_native(),
+                actual: view.wide_depth(),
             });
         }
         Ok(view)
@@ -413,8 +454,11 @@ impl<'a> BvhView<'a> {
         // SAFETY: the caller promises a valid, aligned archive.
         let archived = unsafe { rkyv::api::access_unchecked::<ArchivedBvh>(payload) };
         let (nodes, triangles) = (archived.nodes.as_slice(), archived.triangles.as_slice());
+        let (depth, wide_depth) = (archived.depth.to_native(), archived.wide_depth.to_native());
         // SAFETY: the caller promises the tree invariants hold, the stored
-        // depth among them.
-        Ok(unsafe { BvhView::new_unchecked(nodes, triangles, archived.depth.to_native()) })
+        // depths among them.
+        Ok(unsafe {
+            BvhView::with_wide_unchecked(nodes, triangles, depth, archived.wide.as_slice(), wide_depth)
+        })
     }
 }

@@ -270,7 +270,7 @@ const RIGHT_FIRST_TABLES: [u32; 8] = {
 /// `tmax`, against the triangle test's own rounded `t`: a hit at `t = tmax`
 /// on a box face must not be culled. So a box never rejects a ray that hits a
 /// triangle inside it.
-const WIDEN: f32 = 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f32::EPSILON * 0.5);
+pub(crate) const WIDEN: f32 = 2.0 * (3.0 * f32::EPSILON * 0.5) / (1.0 - 3.0 * f32::EPSILON * 0.5);
 
 /// Four `f32` lanes, 16-byte aligned, for one aligned SIMD load: `x, y, z`
 /// and a lane no test reads ([`UNREAD_LANE`]).
@@ -294,8 +294,8 @@ const UNREAD_LANE: f32 = 1.0;
 /// relative widening where the two-step form gives at most `7u`, so this
 /// form accepts every ray the general one accepts (and a few more within
 /// rounding): it is as conservative, with a shorter dependency chain.
-const NEAR_SCALE: f32 = 1.0 - 8.0 * f32::EPSILON;
-const FAR_SCALE: f32 = 1.0 + 8.0 * f32::EPSILON;
+pub(crate) const NEAR_SCALE: f32 = 1.0 - 8.0 * f32::EPSILON;
+pub(crate) const FAR_SCALE: f32 = 1.0 + 8.0 * f32::EPSILON;
 
 /// A ray with everything the box and triangle tests need precomputed once.
 #[derive(Clone, Copy, Debug)]
@@ -368,6 +368,25 @@ impl PreparedRay {
     fn origin(&self) -> Vec3A {
         let [x, y, z, _] = self.origin.0;
         Vec3A::new(x, y, z)
+    }
+
+    /// The slab test's origin and `1/d` (see `inv_dir`), axes x, y, z.
+    #[inline(always)]
+    pub(crate) fn slab_constants(&self) -> ([f32; 3], [f32; 3]) {
+        let ([ox, oy, oz, _], [ix, iy, iz, _]) = (self.origin.0, self.inv_dir.0);
+        ([ox, oy, oz], [ix, iy, iz])
+    }
+
+    /// The smallest accepted hit parameter.
+    #[inline(always)]
+    pub(crate) fn tmin(&self) -> f32 {
+        self.tmin
+    }
+
+    /// The largest accepted hit parameter.
+    #[inline(always)]
+    pub(crate) fn tmax(&self) -> f32 {
+        self.tmax
     }
 
     /// Whether the ray can hit anything at all (see [`Ray::is_traceable`]).

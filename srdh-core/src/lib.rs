@@ -39,12 +39,14 @@ mod geometry;
 mod node;
 mod traverse;
 mod view;
+pub mod wide;
 
 pub use blob::{BlobError, BvhSource};
 pub use geometry::{PreparedRay, Ray, Triangle};
 pub use node::{Axis, Kernel, Node, MAX_LEAF_TRIANGLES};
 pub use traverse::{
-    occluded, occluded_batch, occluded_brute_force, occluded_counted, occluded_counted_with_order,
-    occluded_reference, BatchLengthMismatch, TraversalStats,
+    occluded, occluded_batch, occluded_binary, occluded_brute_force, occluded_counted, occluded_counted_wide,
+    occluded_counted_with_order, occluded_reference, BatchLengthMismatch, TraversalStats,
 };
 pub use view::{BvhView, TreeError, MAX_DEPTH, MAX_TRIANGLES};
+pub use wide::{WideNode, WideStats, WideTreeError};

@@ -3,6 +3,7 @@
 
 use crate::geometry::PreparedRay;
 use crate::view::{BvhView, MAX_DEPTH};
+use crate::wide::{self, WideStats};
 use crate::{Node, Ray, Triangle};
 use core::fmt;
 
@@ -128,16 +129,47 @@ fn traverse<C: Counter>(
 
 /// Whether anything in `bvh` blocks `ray` (any hit in `[tmin, tmax]`).
 ///
-/// Each inner node's [`Kernel`](crate::Kernel) decides which child is visited
-/// first; the answer does not depend on it, the cost does. A degenerate ray
-/// (see [`Ray::is_traceable`]) is never occluded. No allocation, no panic.
+/// Traces the view's wide tree when it has one (every blob does), else the
+/// binary tree. Each inner node's [`Kernel`](crate::Kernel), or each wide
+/// node's stored order, decides which child is visited first; the answer
+/// does not depend on it, the cost does. A degenerate ray (see
+/// [`Ray::is_traceable`]) is never occluded. No allocation, no panic.
 #[inline]
 #[must_use]
 pub fn occluded(bvh: &BvhView<'_>, ray: &Ray) -> bool {
-    traverse(bvh, &PreparedRay::new(ray), &mut (), &mut KernelOrder)
+    let prepared = PreparedRay::new(ray);
+    if bvh.wide_nodes().is_empty() {
+        traverse(bvh, &prepared, &mut (), &mut KernelOrder)
+    } else {
+        wide::traverse(bvh.wide_nodes(), bvh.triangles(), &prepared, &mut ())
+    }
 }
 
-/// [`occluded`], also returning the nodes visited and triangles tested.
+/// What [`occluded`] does, counted: wide nodes visited, child boxes tested
+/// and triangles tested. A view without a wide tree walks the binary one,
+/// each node one visit and one box test.
+#[inline]
+#[must_use]
+pub fn occluded_counted_wide(bvh: &BvhView<'_>, ray: &Ray) -> (bool, WideStats) {
+    let prepared = PreparedRay::new(ray);
+    if bvh.wide_nodes().is_empty() {
+        let mut stats = TraversalStats::default();
+        let hit = traverse(bvh, &prepared, &mut stats, &mut KernelOrder);
+        let stats = WideStats {
+            nodes: stats.nodes,
+            boxes: stats.nodes,
+            triangles: stats.triangles,
+        };
+        return (hit, stats);
+    }
+    let mut stats = WideStats::default();
+    let hit = wide::traverse(bvh.wide_nodes(), bvh.triangles(), &prepared, &mut stats);
+    (hit, stats)
+}
+
+/// The binary tree's any-hit traversal, counted: the nodes visited and
+/// triangles tested, the SRDH paper's cost measure. The answer is
+/// [`occluded`]'s.
 #[inline]
 #[must_use]
 pub fn occluded_counted(bvh: &BvhView<'_>, ray: &Ray) -> (bool, TraversalStats) {
@@ -204,6 +236,14 @@ pub fn occluded_batch(
         *answer = occluded(bvh, ray);
     }
     Ok(())
+}
+
+/// [`occluded`] over the binary tree alone, whatever the view carries: the
+/// loop the wide traversal is measured and tested against.
+#[inline]
+#[must_use]
+pub fn occluded_binary(bvh: &BvhView<'_>, ray: &Ray) -> bool {
+    traverse(bvh, &PreparedRay::new(ray), &mut (), &mut KernelOrder)
 }
 
 /// The obviously correct any-hit traversal the fast loop is tested against:

@@ -1,6 +1,7 @@
 //! [`BvhView`]: borrowed node and triangle arrays whose invariants are proven.
 
 use crate::node::Node;
+use crate::wide::{self, WideNode, WideTreeError};
 use crate::Triangle;
 use core::fmt;
 
@@ -116,6 +117,14 @@ pub enum TreeError {
         /// Its leaf.
         node: u32,
     },
+    /// The wide node array breaks an invariant.
+    Wide(WideTreeError),
+}
+
+impl From<WideTreeError> for TreeError {
+    fn from(e: WideTreeError) -> Self {
+        TreeError::Wide(e)
+    }
 }
 
 impl fmt::Display for TreeError {
@@ -174,11 +183,19 @@ impl fmt::Display for TreeError {
             TreeError::TriangleOutsideLeaf { triangle, node } => {
                 write!(f, "triangle {triangle} is not inside the box of its leaf {node}")
             }
+            TreeError::Wide(e) => write!(f, "{e}"),
         }
     }
 }
 
-impl core::error::Error for TreeError {}
+impl core::error::Error for TreeError {
+    fn source(&self) -> Option<&(dyn core::error::Error + 'static)> {
+        match self {
+            TreeError::Wide(e) => Some(e),
+            _ => None,
+        }
+    }
+}
 
 /// A BVH ready to trace: node and triangle arrays (borrowed, typically from a
 /// mapped blob) whose invariants have been checked.
@@ -190,11 +207,18 @@ impl core::error::Error for TreeError {}
 /// the depth is at most [`MAX_DEPTH`], boxes are finite and nested, every
 /// triangle is finite and inside its leaf's box, and inner nodes have a valid
 /// axis. Traversal relies on these facts and indexes without checks.
+///
+/// A view may also carry a wide tree over the same triangles
+/// ([`BvhView::with_wide`], and every blob): [`crate::occluded`] then
+/// traces the wide nodes, while the counted queries keep walking the binary
+/// tree, whose steps are the SRDH paper's cost measure.
 #[derive(Clone, Copy, Debug)]
 pub struct BvhView<'a> {
     nodes: &'a [Node],
     triangles: &'a [Triangle],
     depth: u32,
+    wide: &'a [WideNode],
+    wide_depth: u32,
 }
 
 impl<'a> BvhView<'a> {
@@ -210,6 +234,32 @@ impl<'a> BvhView<'a> {
             nodes,
             triangles,
             depth,
+            wide: &[],
+            wide_depth: 0,
+        })
+    }
+
+    /// [`BvhView::new`] with a wide tree over the same triangles, checked
+    /// too: preorder layout, every index and leaf range in bounds, the
+    /// leaves covering every triangle once in order, depth at most
+    /// [`MAX_DEPTH`], finite nested boxes holding their triangles, empty
+    /// slots empty, and every order byte a permutation.
+    ///
+    /// # Errors
+    /// The first broken invariant of either tree, as a [`TreeError`].
+    pub fn with_wide(
+        nodes: &'a [Node],
+        triangles: &'a [Triangle],
+        wide: &'a [WideNode],
+    ) -> Result<BvhView<'a>, TreeError> {
+        let depth = validate(nodes, triangles)?;
+        let wide_depth = wide::validate(wide, triangles)?;
+        Ok(BvhView {
+            nodes,
+            triangles,
+            depth,
+            wide,
+            wide_depth,
         })
     }
 
@@ -230,7 +280,45 @@ impl<'a> BvhView<'a> {
             nodes,
             triangles,
             depth,
+            wide: &[],
+            wide_depth: 0,
         }
+    }
+
+    /// [`BvhView::new_unchecked`] with a wide tree, checking nothing.
+    ///
+    /// # Safety
+    /// As [`BvhView::new_unchecked`], and `wide` must satisfy every
+    /// invariant [`BvhView::with_wide`] checks, with `wide_depth` its depth.
+    #[must_use]
+    pub const unsafe fn with_wide_unchecked(
+        nodes: &'a [Node],
+        triangles: &'a [Triangle],
+        depth: u32,
+        wide: &'a [WideNode],
+        wide_depth: u32,
+    ) -> BvhView<'a> {
+        BvhView {
+            nodes,
+            triangles,
+            depth,
+            wide,
+            wide_depth,
+        }
+    }
+
+    /// The wide node array, root first; empty when the view has no wide tree.
+    #[inline]
+    #[must_use]
+    pub const fn wide_nodes(&self) -> &'a [WideNode] {
+        self.wide
+    }
+
+    /// Levels of the wide tree (0 when there is none).
+    #[inline]
+    #[must_use]
+    pub const fn wide_depth(&self) -> u32 {
+        self.wide_depth
     }
 
     /// The node array, root first.

@@ -10,8 +10,8 @@ use srdh_build::sah::{build_sah, SahConfig};
 use srdh_build::tree::Bvh;
 use srdh_core::blob::{BLOB_ALIGN, FORMAT_VERSION, HEADER_LEN, MAGIC};
 use srdh_core::{
-    occluded, occluded_brute_force, occluded_counted, Axis, BlobError, BvhView, Kernel, Node, Ray, TreeError,
-    Triangle, MAX_DEPTH,
+    occluded, occluded_brute_force, occluded_counted, occluded_counted_wide, Axis, BlobError, BvhView,
+    Kernel, Node, Ray, TreeError, Triangle, WideNode, WideTreeError, MAX_DEPTH,
 };
 use support::{assert_agree, build, chain, layout, random_ray, random_soup, Rng};
 
@@ -135,7 +135,13 @@ fn every_truncation_is_rejected() {
 fn expect_for_offset(offset: usize, err: &BlobError) -> bool {
     match offset {
         0..8 => *err == BlobError::BadMagic,
-        8..12 => matches!(err, BlobError::UnsupportedVersion { supported: 1, .. }),
+        8..12 => matches!(
+            err,
+            BlobError::UnsupportedVersion {
+                supported: FORMAT_VERSION,
+                ..
+            }
+        ),
         12..16 | 28..32 => *err == BlobError::ReservedNotZero,
         16..24 => matches!(err, BlobError::Truncated { .. } | BlobError::TrailingBytes { .. }),
         _ => matches!(err, BlobError::ChecksumMismatch { .. }),
@@ -189,11 +195,14 @@ fn check_fixed_up(copy: &mut BlobBytes, rays: &[Ray], tally: &mut [usize; 4]) {
                 assert_eq!(hit, occluded_brute_force(view.triangles(), ray));
                 assert_eq!(hit, occluded(&view, ray));
                 assert!(stats.nodes <= view.nodes().len() as u64);
+                let (wide_hit, wide) = occluded_counted_wide(&view, ray);
+                assert_eq!(wide_hit, hit);
+                assert!(wide.nodes <= view.wide_nodes().len() as u64);
             }
         }
         Err(BlobError::InvalidArchive) => tally[1] += 1,
         Err(BlobError::Tree(_)) => tally[2] += 1,
-        Err(BlobError::DepthMismatch { .. }) => tally[3] += 1,
+        Err(BlobError::DepthMismatch { .. } | BlobError::WideDepthMismatch { .. }) => tally[3] += 1,
         Err(other) => panic!("a payload change with a valid checksum gave {other:?}"),
     }
 }
@@ -266,7 +275,7 @@ fn bad_header_fields_are_named() {
     };
     assert_eq!(with(0, b"SRDHBVH1"), Err(BlobError::BadMagic));
     assert_eq!(with(0, b"\0\0\0\0\0\0\0\0"), Err(BlobError::BadMagic));
-    for version in [0, 2, u32::MAX] {
+    for version in [0, 1, FORMAT_VERSION + 1, u32::MAX] {
         assert_eq!(
             with(8, &version.to_le_bytes()),
             Err(BlobError::UnsupportedVersion {
@@ -348,11 +357,13 @@ fn invalid_trees_inside_valid_archives_are_rejected() {
         patched(0, &|n| n.meta |= 0b1100),
         Err(BlobError::Tree(TreeError::BadAxis { node: 0 }))
     );
-    // The archived depth comes last in the payload.
-    let depth_at = blob.len() - 4;
-    assert_eq!(blob[depth_at..], bvh.depth().to_le_bytes());
+    // The archived depths come last in the payload: binary, then wide.
+    let depth_at = blob.len() - 8;
+    assert_eq!(blob[depth_at..depth_at + 4], bvh.depth().to_le_bytes());
+    let wide_depth = bvh.view().wide_depth();
+    assert_eq!(blob[depth_at + 4..], wide_depth.to_le_bytes());
     let mut copy = aligned(&blob);
-    copy[depth_at..].copy_from_slice(&(bvh.depth() + 1).to_le_bytes());
+    copy[depth_at..depth_at + 4].copy_from_slice(&(bvh.depth() + 1).to_le_bytes());
     fix_checksum(&mut copy);
     assert_eq!(
         BvhView::from_bytes(&copy).map(|_| ()),
@@ -361,6 +372,117 @@ fn invalid_trees_inside_valid_archives_are_rejected() {
             actual: bvh.depth()
         })
     );
+    let mut copy = aligned(&blob);
+    copy[depth_at + 4..].copy_from_slice(&(wide_depth + 1).to_le_bytes());
+    fix_checksum(&mut copy);
+    assert_eq!(
+        BvhView::from_bytes(&copy).map(|_| ()),
+        Err(BlobError::WideDepthMismatch {
+            stored: wide_depth + 1,
+            actual: wide_depth
+        })
+    );
+}
+
+#[test]
+fn invalid_wide_trees_inside_valid_archives_are_rejected() {
+    let mut rng = Rng::new(6);
+    let triangles = random_soup(&mut rng, 40, 4.0);
+    let mut bvh = build(
+        &triangles,
+        &SahConfig {
+            max_leaf_size: 2,
+            ..SahConfig::default()
+        },
+    );
+    bvh.set_kernels(|i, _| Kernel::ALL[i % 4]);
+    let blob = encode_blob(bvh.view()).unwrap();
+    let wide = bvh.wide_nodes();
+    assert!(wide.len() >= 3, "{}", wide.len());
+    // The wide array opens the payload.
+    let at = HEADER_LEN;
+    assert_eq!(&blob[at..at + 128], bytemuck::bytes_of(&wide[0]));
+    let patched = |node: usize, f: &dyn Fn(&mut WideNode)| {
+        let mut nodes = wide.to_vec();
+        f(&mut nodes[node]);
+        let mut copy = aligned(&blob);
+        copy[at..at + nodes.len() * 128].copy_from_slice(bytemuck::cast_slice(&nodes));
+        fix_checksum(&mut copy);
+        BvhView::from_bytes(&copy).map(|_| ())
+    };
+    let wide_error = |e: WideTreeError| Err(BlobError::Tree(TreeError::Wide(e)));
+    assert_eq!(patched(0, &|_| {}), Ok(()));
+    assert_eq!(
+        patched(0, &|n| n.order[3] = 0b00_00_01_10),
+        wide_error(WideTreeError::BadOrder { node: 0, octant: 3 })
+    );
+    assert_eq!(
+        patched(0, &|n| n.arity = 5),
+        wide_error(WideTreeError::BadArity { node: 0 })
+    );
+    assert_eq!(
+        patched(0, &|n| n.arity = 0),
+        wide_error(WideTreeError::BadArity { node: 0 })
+    );
+    assert_eq!(
+        patched(0, &|n| n.reserved[1] = 1),
+        wide_error(WideTreeError::ReservedNotZero { node: 0 })
+    );
+    assert_eq!(
+        patched(0, &|n| n.bounds[0][0] = f32::NAN),
+        wide_error(WideTreeError::BadBounds { node: 0, slot: 0 })
+    );
+    // An inner child's slot box shrunk below its children's boxes.
+    let (parent, slot) = (0..wide[0].arity as usize)
+        .find(|&s| wide[0].count[s] == 0)
+        .map(|s| (0, s))
+        .expect("an inner child of the root");
+    let child = wide[parent].child[slot];
+    assert_eq!(
+        patched(parent, &|n| n.bounds[1][slot] = n.bounds[0][slot]),
+        wide_error(WideTreeError::ChildOutsideParent { node: child })
+    );
+    assert_eq!(
+        patched(parent, &|n| n.child[slot] += 1),
+        wide_error(WideTreeError::ChildOutOfOrder {
+            node: 0,
+            found: child + 1,
+            expected: 1
+        })
+    );
+    // A leaf slot's triangles outside the box it gives them.
+    let (node, slot) = (0..wide.len())
+        .find_map(|n| {
+            (0..wide[n].arity as usize)
+                .find(|&s| wide[n].count[s] > 0)
+                .map(|s| (n, s))
+        })
+        .expect("a leaf slot");
+    let first = wide[node].child[slot];
+    assert!(matches!(
+        patched(node, &|n| n.bounds[1][slot] = n.bounds[0][slot] - 1.0),
+        Err(BlobError::Tree(TreeError::Wide(
+            WideTreeError::BadBounds { .. } | WideTreeError::TriangleOutsideLeaf { .. }
+        )))
+    ));
+    assert_eq!(
+        patched(node, &|n| n.child[slot] += 1),
+        wide_error(WideTreeError::LeafOutOfOrder {
+            node: node as u32,
+            found: first + 1,
+            expected: first
+        })
+    );
+    if wide[node].arity < 4 {
+        let empty = wide[node].arity as usize;
+        assert_eq!(
+            patched(node, &|n| n.child[empty] = 1),
+            wide_error(WideTreeError::SlotNotEmpty {
+                node: node as u32,
+                slot: empty as u8
+            })
+        );
+    }
 }
 
 // Hand-made trees.

@@ -326,7 +326,8 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     // such leaves (⌈n / max_leaf⌉ of them) cannot fit the format.
     let triangles = scene.triangles.len();
     let leaves = triangles.div_ceil(args.build.max_leaf.max(1) as usize);
-    check_fits((2 * leaves).saturating_sub(1), triangles).with_context(|| {
+    let wide = srdh_build::wide::fewest_wide_nodes(leaves);
+    check_fits(wide, (2 * leaves).saturating_sub(1), triangles).with_context(|| {
         format!(
             "{}: {triangles} triangles are too many for one blob with leaves of at most {} triangles",
             args.scene.describe(),

@@ -1,7 +1,7 @@
 //! `srdh trace`
 
 use anyhow::Context;
-use srdh_build::eval::{count, time_passes};
+use srdh_build::eval::{count, time_traversal, Traversal};
 use srdh_build::rayfile::{parse_rays, write_occ};
 use srdh_core::BvhView;
 use std::path::PathBuf;
@@ -25,6 +25,18 @@ pub struct Args {
     /// Print one JSON object instead of a table.
     #[arg(long)]
     json: bool,
+    /// The loop the timed passes run: `wide`, what `occluded` traces, or
+    /// `binary`, the binary tree one node at a time (for comparison; the
+    /// answers and counts are the same either way).
+    #[arg(long, value_enum, default_value_t = TraversalArg::Wide)]
+    traversal: TraversalArg,
+}
+
+/// `--traversal`.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum TraversalArg {
+    Wide,
+    Binary,
 }
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
@@ -38,8 +50,12 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let rays =
         parse_rays(&rays_map).with_context(|| format!("{} is not a valid ray file", args.rays.display()))?;
     let (counts, answers) = count(&bvh, rays);
-    let timing =
-        time_passes(&bvh, rays, args.passes, args.threads).context("cannot start the trace threads")?;
+    let traversal = match args.traversal {
+        TraversalArg::Wide => Traversal::Wide,
+        TraversalArg::Binary => Traversal::Binary,
+    };
+    let timing = time_traversal(&bvh, rays, args.passes, args.threads, traversal)
+        .context("cannot start the trace threads")?;
     if let Some(path) = &args.output {
         write_occ(path, &answers)?;
     }
@@ -50,6 +66,9 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             "occluded_fraction": counts.occluded_fraction(),
             "nodes_per_ray": counts.nodes_per_ray(),
             "tris_per_ray": counts.triangles_per_ray(),
+            "wide_nodes_per_ray": counts.wide_nodes_per_ray(),
+            "wide_boxes_per_ray": counts.wide_boxes_per_ray(),
+            "wide_tris_per_ray": counts.wide_triangles_per_ray(),
             "mrays_per_s": timing.mrays_per_s(),
             "seconds": timing.median_pass.as_secs_f64(),
         });
@@ -61,8 +80,14 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             counts.occluded,
             100.0 * counts.occluded_fraction()
         );
-        println!("nodes/ray       {:.2}", counts.nodes_per_ray());
+        println!("nodes/ray       {:.2} (binary tree)", counts.nodes_per_ray());
         println!("triangles/ray   {:.2}", counts.triangles_per_ray());
+        println!(
+            "wide nodes/ray  {:.2} ({:.2} child boxes, {:.2} triangles)",
+            counts.wide_nodes_per_ray(),
+            counts.wide_boxes_per_ray(),
+            counts.wide_triangles_per_ray()
+        );
         println!(
             "Mrays/s         {:.2} ({} thread{}, median of {} passes, {:.4} s/pass)",
             timing.mrays_per_s(),

@@ -1,0 +1,253 @@
+//! Collapsing a binary tree into 4-wide nodes that keep its child order.
+//!
+//! Each wide node takes the place of a binary inner node and up to two
+//! levels of its descendants: starting from the node's two children, the
+//! inner child with the largest surface area is replaced by its own two
+//! children until there are four (`decisions.md`, "Which binary nodes a wide
+//! node merges"). For each of the eight direction octants, the wide node
+//! stores the order in which the merged nodes' kernels reach its children,
+//! so the wide traversal tests the binary traversal's triangles in the
+//! binary traversal's order. A binary leaf of more than
+//! [`MAX_WIDE_LEAF_TRIANGLES`] triangles becomes a wide node of chunks.
+
+use crate::tree::Aabb;
+use srdh_core::wide::{MAX_WIDE_LEAF_TRIANGLES, WIDTH};
+use srdh_core::{Node, Triangle, WideNode};
+
+/// The wide tree of the binary tree `nodes` over `triangles` (which must be
+/// a valid pair-preorder tree, as [`srdh_core::BvhView::new`] proves), in
+/// preorder. Empty for an empty tree.
+#[must_use]
+pub fn collapse(nodes: &[Node], triangles: &[Triangle]) -> Vec<WideNode> {
+    let mut out = Vec::with_capacity(nodes.len() / 2 + 1);
+    let Some(root) = nodes.first() else {
+        return out;
+    };
+    if root.is_leaf() && root.triangle_count() <= MAX_WIDE_LEAF_TRIANGLES {
+        let mut wide = WideNode::EMPTY;
+        wide.arity = 1;
+        wide.set_slot_box(0, root.min, root.max);
+        (wide.child[0], wide.count[0]) = (root.index, root.triangle_count() as u8);
+        out.push(wide);
+    } else if root.is_leaf() {
+        emit_chunks(root.index, root.triangle_count(), triangles, &mut out);
+    } else {
+        emit(nodes, 0, triangles, &mut out);
+    }
+    out
+}
+
+/// The fewest wide nodes a tree with `leaves` binary leaves of at most
+/// [`MAX_WIDE_LEAF_TRIANGLES`] triangles collapses into: `W` nodes have at
+/// most `4W` slots, which hold the leaves and the `W - 1` non-root nodes.
+#[must_use]
+pub const fn fewest_wide_nodes(leaves: usize) -> usize {
+    match leaves {
+        0 => 0,
+        1 => 1,
+        _ => (leaves - 1).div_ceil(WIDTH - 1),
+    }
+}
+
+/// Half the surface area of a binary node's box: which child to open next.
+fn half_area(node: &Node) -> f32 {
+    Aabb {
+        min: glam::Vec3A::from_array(node.min),
+        max: glam::Vec3A::from_array(node.max),
+    }
+    .half_area()
+}
+
+/// Write the wide node replacing binary inner node `index`, then its
+/// subtrees in slot order (preorder); returns its wide index.
+fn emit(nodes: &[Node], index: u32, triangles: &[Triangle], out: &mut Vec<WideNode>) -> u32 {
+    let node = &nodes[index as usize];
+    let mut slots: Vec<u32> = vec![node.index, node.index + 1];
+    // Binary inner nodes merged into this wide node, the root among them.
+    let mut merged: Vec<u32> = vec![index];
+    while slots.len() < WIDTH {
+        let widest = slots
+            .iter()
+            .enumerate()
+            .filter(|(_, &b)| !nodes[b as usize].is_leaf())
+            .max_by(|(_, &a), (_, &b)| {
+                half_area(&nodes[a as usize]).total_cmp(&half_area(&nodes[b as usize]))
+            })
+            .map(|(position, _)| position);
+        let Some(position) = widest else { break };
+        let opened = slots[position];
+        let left = nodes[opened as usize].index;
+        slots.splice(position..=position, [left, left + 1]);
+        merged.push(opened);
+    }
+    let mut wide = WideNode::EMPTY;
+    wide.arity = slots.len() as u8;
+    for octant in 0..8u32 {
+        let mut visit = Vec::with_capacity(WIDTH);
+        visiting_order(nodes, index, octant, &merged, &slots, &mut visit);
+        let mut byte = 0u8;
+        // Empty slots go last; their place in the order is never reached.
+        for slot in 0..WIDTH {
+            if !visit.contains(&slot) {
+                visit.push(slot);
+            }
+        }
+        for (k, &slot) in visit.iter().enumerate() {
+            byte |= (slot as u8) << (2 * k);
+        }
+        wide.order[octant as usize] = byte;
+    }
+    let at = out.len();
+    out.push(wide);
+    for (slot, &b) in slots.iter().enumerate() {
+        let child = &nodes[b as usize];
+        out[at].set_slot_box(slot, child.min, child.max);
+        if child.is_leaf() && child.triangle_count() <= MAX_WIDE_LEAF_TRIANGLES {
+            out[at].child[slot] = child.index;
+            out[at].count[slot] = child.triangle_count() as u8;
+        } else {
+            let sub = if child.is_leaf() {
+                emit_chunks(child.index, child.triangle_count(), triangles, out)
+            } else {
+                emit(nodes, b, triangles, out)
+            };
+            out[at].child[slot] = sub;
+        }
+    }
+    at as u32
+}
+
+/// Append, in DFS order from binary node `at`, the slots the kernels of
+/// the `merged` nodes reach for a ray in `octant`.
+fn visiting_order(
+    nodes: &[Node],
+    at: u32,
+    octant: u32,
+    merged: &[u32],
+    slots: &[u32],
+    visit: &mut Vec<usize>,
+) {
+    if let Some(slot) = slots.iter().position(|&s| s == at) {
+        visit.push(slot);
+        return;
+    }
+    if !merged.contains(&at) {
+        return;
+    }
+    let node = &nodes[at as usize];
+    let axis = node.axis_bits();
+    let negative = (octant >> axis) & 1 != 0;
+    let right_first = u32::from(node.kernel().right_first(negative));
+    visiting_order(nodes, node.index + right_first, octant, merged, slots, visit);
+    visiting_order(nodes, node.index + 1 - right_first, octant, merged, slots, visit);
+}
+
+/// Write a wide node over triangles `first .. first + count` split into up
+/// to four consecutive chunks (each a leaf slot of at most
+/// [`MAX_WIDE_LEAF_TRIANGLES`], or a further node of chunks), each slot
+/// boxed tightly; returns its wide index.
+fn emit_chunks(first: u32, count: u32, triangles: &[Triangle], out: &mut Vec<WideNode>) -> u32 {
+    let parts = count.clamp(1, WIDTH as u32);
+    let at = out.len();
+    let mut wide = WideNode::EMPTY;
+    wide.arity = parts as u8;
+    out.push(wide);
+    let mut start = first;
+    for part in 0..parts {
+        let size = count / parts + u32::from(part < count % parts);
+        let bounds = triangles[start as usize..(start + size) as usize]
+            .iter()
+            .fold(Aabb::EMPTY, |b, t| b.union(Aabb::of_triangle(t)));
+        let slot = part as usize;
+        out[at].set_slot_box(slot, bounds.min.to_array(), bounds.max.to_array());
+        if size <= MAX_WIDE_LEAF_TRIANGLES {
+            out[at].child[slot] = start;
+            out[at].count[slot] = size as u8;
+        } else {
+            let sub = emit_chunks(start, size, triangles, out);
+            out[at].child[slot] = sub;
+        }
+        start += size;
+    }
+    at as u32
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sah::{build_sah, SahConfig};
+    use srdh_core::{occluded_binary, occluded_counted, occluded_counted_wide, BvhView, Kernel, Ray};
+
+    fn scatter(n: usize, seed: u64) -> Vec<Triangle> {
+        let mut state = seed;
+        let mut next = move || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            ((state >> 40) as f32) / (1u64 << 24) as f32
+        };
+        (0..n)
+            .map(|_| {
+                let c = [next() * 10.0, next() * 10.0, next() * 10.0];
+                let mut p = |k: f32| [c[0] + next() * k, c[1] + next() * k, c[2] + next() * k];
+                Triangle::new(c, p(1.0), p(1.0))
+            })
+            .collect()
+    }
+
+    fn rays(n: usize, seed: u64) -> Vec<Ray> {
+        let tris = scatter(n, seed);
+        tris.iter()
+            .map(|t| {
+                let [a, b, _] = t.v;
+                Ray::new(
+                    a,
+                    [b[0] - a[0] + 3.0, b[1] - a[1] - 2.0, b[2] - a[2] + 1.0],
+                    0.0,
+                    4.0,
+                )
+            })
+            .collect()
+    }
+
+    /// The wide traversal answers as the binary one and tests exactly the
+    /// same triangles, for every kernel and for leaves too big for a byte.
+    #[test]
+    fn the_wide_tree_tests_the_binary_trees_triangles_in_its_order() {
+        let tris = scatter(3000, 7);
+        for (max_leaf, kernels) in [(8, 0usize), (8, 1), (1, 2), (2000, 3)] {
+            let config = SahConfig {
+                max_leaf_size: max_leaf,
+                traversal_cost: if max_leaf > 8 { 1e6 } else { 1.0 },
+                ..SahConfig::default()
+            };
+            let mut bvh = build_sah(&tris, &config).unwrap();
+            bvh.set_kernels(|i, _| Kernel::ALL[(i * 7 + kernels) % 4]);
+            let view = bvh.view();
+            assert!(!view.wide_nodes().is_empty());
+            let checked = BvhView::with_wide(view.nodes(), view.triangles(), view.wide_nodes()).unwrap();
+            assert_eq!(checked.wide_depth(), view.wide_depth());
+            if max_leaf <= MAX_WIDE_LEAF_TRIANGLES {
+                assert!(view.wide_depth() <= view.depth(), "{max_leaf}");
+            }
+            let (mut binary_nodes, mut wide_nodes) = (0, 0);
+            for ray in rays(4000, 11) {
+                let (hit, binary) = occluded_counted(&view, &ray);
+                let (wide_hit, wide) = occluded_counted_wide(&view, &ray);
+                assert_eq!(hit, wide_hit, "{ray:?}");
+                assert_eq!(hit, occluded_binary(&view, &ray));
+                if max_leaf <= MAX_WIDE_LEAF_TRIANGLES {
+                    assert_eq!(binary.triangles, wide.triangles, "{ray:?}");
+                } else {
+                    // Chunks of a large leaf are boxed tightly: some are skipped.
+                    assert!(wide.triangles <= binary.triangles, "{ray:?}");
+                }
+                binary_nodes += binary.nodes;
+                wide_nodes += wide.nodes;
+            }
+            if max_leaf <= MAX_WIDE_LEAF_TRIANGLES {
+                assert!(wide_nodes * 2 < binary_nodes, "{wide_nodes} {binary_nodes}");
+            }
+        }
+    }
+}
