@@ -5,7 +5,7 @@
 use crate::allhits::AllHits;
 use crate::bake::{bake_timed, bake_with_rays_timed, srdh_stage, BakeConfig};
 use crate::blob::encode_blob;
-use crate::eval::{count, time_passes, Counts};
+use crate::eval::{count, time_interleaved, time_pass, Counts};
 use crate::kernels::oracle_stats;
 use crate::raygen::shadow_rays;
 use crate::sah::{build_sah, BuildError};
@@ -14,9 +14,9 @@ use crate::srdh::{KernelSet, SrdhConfig, TopKernels};
 use crate::tree::Bvh;
 use rayon::prelude::*;
 use serde::Serialize;
-use srdh_core::{occluded_counted_with_order, Kernel, Ray, TraversalStats};
+use srdh_core::{occluded, occluded_counted_with_order, Kernel, Ray, TraversalStats};
 use std::borrow::Cow;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 /// What to run.
 #[derive(Clone, Debug)]
@@ -285,9 +285,6 @@ pub enum BenchError {
         /// The first ray that differs.
         ray: usize,
     },
-    /// A timing thread pool could not be made.
-    #[error("cannot start the timing thread: {0}")]
-    Threads(#[from] rayon::ThreadPoolBuildError),
 }
 
 /// Report progress of the long stages.
@@ -496,7 +493,7 @@ pub fn run_bench(
 
     let mrays_per_s = if config.timed_passes > 0 {
         progress.stage("timing (one thread, methods interleaved)");
-        time_side_by_side(&candidates, &test_rays, config.timed_passes)?
+        time_side_by_side(&candidates, &test_rays, config.timed_passes)
     } else {
         vec![None; candidates.len()]
     };
@@ -552,31 +549,14 @@ pub fn run_bench(
     })
 }
 
-/// Median one-thread Mrays/s of each candidate, passes taken round-robin so
-/// that drift in the machine's speed falls on every method alike.
-fn time_side_by_side(
-    candidates: &[Candidate],
-    rays: &[Ray],
-    passes: usize,
-) -> Result<Vec<Option<f64>>, BenchError> {
-    let mut times: Vec<Vec<Duration>> = vec![Vec::new(); candidates.len()];
-    for _ in 0..passes {
-        for (c, t) in candidates.iter().zip(&mut times) {
-            t.push(time_passes(&c.bvh.view(), rays, 1, 1)?.median_pass);
-        }
-    }
-    Ok(times
-        .into_iter()
-        .map(|mut t| {
-            t.sort();
-            let median = t[t.len() / 2].as_secs_f64();
-            Some(if median > 0.0 {
-                rays.len() as f64 / median / 1e6
-            } else {
-                0.0
-            })
-        })
-        .collect())
+/// Median one-thread Mrays/s of each candidate, passes taken round-robin
+/// ([`time_interleaved`]).
+fn time_side_by_side(candidates: &[Candidate], rays: &[Ray], passes: usize) -> Vec<Option<f64>> {
+    let times = time_interleaved(candidates.len(), rays.len(), passes, |i| {
+        let view = candidates[i].bvh.view();
+        time_pass(rays, |r| occluded(&view, r))
+    });
+    times.iter().map(|t| Some(t.median_mrays_per_s())).collect()
 }
 
 fn result(name: &str, counts: &Counts, build_s: f64, bytes: Option<usize>) -> MethodResult {
