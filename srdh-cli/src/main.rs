@@ -2,6 +2,8 @@
 //! and compare them.
 
 mod commands;
+#[cfg(feature = "embree")]
+mod embree;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -54,6 +56,23 @@ enum Command {
     /// with more rays. The test rays, the SAH tree and so the baseline stay
     /// the same. Costs are exact counts, so a run repeats.
     Stability(commands::stability::Args),
+    /// Embree and one or more blobs side by side: one-thread Mrays/s,
+    /// passes interleaved, and Embree's answers checked against srdh's.
+    ///
+    /// `srdh compare S.sah.srdh S.srdh S.rays --passes 5`. Embree 3 builds
+    /// its scene from the first blob's triangles (every blob must hold the
+    /// same ones) with RTC_BUILD_QUALITY_HIGH and answers with rtcOccluded1.
+    /// Pass k times Embree, then each blob, before pass k + 1; the best and
+    /// median pass of each are reported, and each median over Embree's.
+    /// Embree accepts hits at tmin < t <= tmax, srdh at tmin <= t <= tmax:
+    /// rays that only srdh finds occluded, and no longer with tmin moved to
+    /// the next f32 up, are counted as the t = tmin class; any other
+    /// disagreement is a bug, reported, and makes the command fail.
+    ///
+    /// Only in builds with the `embree` feature (`apt-get install
+    /// libembree-dev`, then `cargo build --release -p srdh-cli --features
+    /// embree`); other builds say so.
+    Compare(commands::compare::Args),
     /// Describe a blob: nodes, depth, leaf sizes, kernels, bytes.
     Info(commands::info::Args),
     /// Bake, render and trace the embedded demo scene; needs no files.
@@ -71,6 +90,7 @@ fn main() -> ExitCode {
         Command::Trace(args) => commands::trace::run(&args),
         Command::Bench(args) => commands::bench::run(&args),
         Command::Stability(args) => commands::stability::run(&args),
+        Command::Compare(args) => commands::compare::run(&args),
         Command::Info(args) => commands::info::run(&args),
         Command::Demo(args) => commands::demo::run(&args),
     };

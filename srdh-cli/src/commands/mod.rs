@@ -3,6 +3,7 @@
 pub mod bake;
 pub mod bench;
 pub mod chart;
+pub mod compare;
 pub mod demo;
 pub mod info;
 pub mod rays;
