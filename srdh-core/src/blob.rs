@@ -8,22 +8,23 @@
 //! 12       4    u32 byte-order mark 0x0A0B0C0D (reads 0x0D0C0B0A when swapped)
 //! 16       8    u64 payload length in bytes
 //! 24       4    u32 CRC-32 (IEEE) of the payload
-//! 28       4    u32 reserved, zero
-//! 32       n    payload: the rkyv archive, root at its end
+//! 28      36    reserved, zero
+//! 64       n    payload: the rkyv archive, root at its end
 //! ```
 //!
 //! All integers are little-endian. The archive is rkyv 0.8 with little-endian,
 //! aligned primitives and 32-bit relative pointers; `WideNode`, `Node` and
 //! `Triangle` are archived as themselves, so the mapped arrays are
 //! `&[WideNode]`, `&[Node]` and `&[Triangle]`. The payload holds, in this
-//! order: the wide nodes (128 bytes each, first so that they start 16-byte
-//! aligned with no padding), the binary nodes (32 bytes), the triangles (36
-//! bytes) and the 32-byte root ([`ArchivedBvh`]).
+//! order: the wide nodes (128 bytes each: first, so that with the 64-byte
+//! header and a blob on a [`BLOB_ALIGN`] boundary each fills exactly two
+//! cache lines), the binary nodes (32 bytes), the triangles (36 bytes) and
+//! the 32-byte root ([`ArchivedBvh`]), with no padding between them.
 //!
 //! Version 2 added the wide tree; a version 1 blob is refused with
 //! [`BlobError::UnsupportedVersion`], whose message says to bake it again.
-//! A blob must start at a multiple of [`BLOB_ALIGN`] bytes (`mmap` gives page
-//! alignment; a `Vec<u8>` does not promise it).
+//! A blob must start at a multiple of [`BLOB_ALIGN`] (64) bytes (`mmap`
+//! gives page alignment; a `Vec<u8>` does not promise it).
 
 use crate::view::{BvhView, TreeError};
 use crate::{Node, Triangle, WideNode};
@@ -43,9 +44,9 @@ pub const MAGIC: [u8; 8] = *b"SRDHBVH\0";
 /// The blob format this crate reads and writes.
 pub const FORMAT_VERSION: u32 = 2;
 /// Bytes before the payload.
-pub const HEADER_LEN: usize = 32;
+pub const HEADER_LEN: usize = 64;
 /// Required alignment of a blob's first byte.
-pub const BLOB_ALIGN: usize = 16;
+pub const BLOB_ALIGN: usize = 64;
 const BYTE_ORDER_MARK: u32 = 0x0A0B_0C0D;
 
 /// Why a byte buffer is not a usable blob.
@@ -84,7 +85,7 @@ pub enum BlobError {
         /// [`FORMAT_VERSION`].
         supported: u32,
     },
-    /// The header's reserved word is not zero.
+    /// The header's reserved bytes (28..64) are not zero.
     ReservedNotZero,
     /// The payload's CRC-32 differs from the header's.
     ChecksumMismatch {
@@ -137,7 +138,7 @@ impl fmt::Display for BlobError {
                 f,
                 "blob format version {found}, this build reads version {supported}: use a newer srdh, or bake the scene again with this one"
             ),
-            BlobError::ReservedNotZero => write!(f, "blob header's reserved word is not zero"),
+            BlobError::ReservedNotZero => write!(f, "blob header's reserved bytes are not zero"),
             BlobError::ChecksumMismatch { stored, computed } => write!(
                 f,
                 "payload checksum mismatch: header says {stored:#010x}, payload has {computed:#010x}"
@@ -373,7 +374,7 @@ fn payload(bytes: &[u8]) -> Result<&[u8], BlobError> {
             supported: FORMAT_VERSION,
         });
     }
-    if le_u32(bytes, 12) != BYTE_ORDER_MARK || le_u32(bytes, 28) != 0 {
+    if le_u32(bytes, 12) != BYTE_ORDER_MARK || bytes[28..HEADER_LEN].iter().any(|&b| b != 0) {
         return Err(BlobError::ReservedNotZero);
     }
     let mut len = [0u8; 8];

@@ -15,6 +15,7 @@ use crate::view::MAX_DEPTH;
 use crate::Triangle;
 use bytemuck::{Pod, Zeroable};
 use core::fmt;
+use core::mem::MaybeUninit;
 
 /// Children per wide node.
 pub const WIDTH: usize = 4;
@@ -23,8 +24,8 @@ pub const WIDTH: usize = 4;
 /// the builder splits larger binary leaves into several.
 pub const MAX_WIDE_LEAF_TRIANGLES: u32 = u8::MAX as u32;
 
-/// One node of the wide array: 128 bytes, `#[repr(C)]`, `Pod`, 16-byte
-/// aligned.
+/// One node of the wide array: 128 bytes, `#[repr(C)]`, `Pod`, 64-byte
+/// aligned: two cache lines.
 ///
 /// | bytes    | field    | meaning |
 /// |----------|----------|---------|
@@ -49,7 +50,7 @@ pub const MAX_WIDE_LEAF_TRIANGLES: u32 = u8::MAX as u32;
 /// ranges are consecutive in the same order. [`crate::BvhView`] checks all
 /// of this.
 #[derive(Clone, Copy, PartialEq, Pod, Zeroable)]
-#[repr(C, align(16))]
+#[repr(C, align(64))]
 pub struct WideNode {
     /// Lower and upper corners per axis, one lane per child slot.
     pub bounds: [[f32; WIDTH]; 6],
@@ -66,7 +67,7 @@ pub struct WideNode {
 }
 
 const _: () = assert!(core::mem::size_of::<WideNode>() == 128);
-const _: () = assert!(core::mem::align_of::<WideNode>() == 16);
+const _: () = assert!(core::mem::align_of::<WideNode>() == 64);
 
 /// The order byte that visits slots 0, 1, 2, 3 in turn.
 pub const IN_SLOT_ORDER: u8 = 0b11_10_01_00;
@@ -213,7 +214,9 @@ pub(crate) fn traverse<C: WideCounter>(
     }
     let lanes = WideRay::new(ray);
     let octant = (ray.negative_bits() & 0b111) as usize;
-    let mut stack = [Entry { child: 0, count: 0 }; STACK];
+    // Uninitialised: zeroing 1.5 KiB per ray would cost more than a short
+    // ray's whole traversal; only entries written are ever read.
+    let mut stack = [MaybeUninit::<Entry>::uninit(); STACK];
     let mut len = 0usize;
     let mut index = 0u32;
     loop {
@@ -233,10 +236,10 @@ pub(crate) fn traverse<C: WideCounter>(
                 // SAFETY: `len + 3 < STACK` by the depth bound above, which
                 // `BvhView` proved; `slot < WIDTH`.
                 unsafe {
-                    *stack.get_unchecked_mut(len) = Entry {
+                    stack.get_unchecked_mut(len).write(Entry {
                         child: *node.child.get_unchecked(slot),
                         count: u32::from(*node.count.get_unchecked(slot)),
-                    };
+                    });
                 }
                 len += (hits >> slot & 1) as usize;
             }
@@ -246,8 +249,9 @@ pub(crate) fn traverse<C: WideCounter>(
                 return false;
             }
             len -= 1;
-            // SAFETY: `len` is below the number of entries stored.
-            let entry = unsafe { *stack.get_unchecked(len) };
+            // SAFETY: entries below `len` were written (each push writes
+            // slot `len` before `len` passes it).
+            let entry = unsafe { stack.get_unchecked(len).assume_init() };
             if entry.count == 0 {
                 index = entry.child;
                 break;

@@ -142,7 +142,7 @@ fn expect_for_offset(offset: usize, err: &BlobError) -> bool {
                 ..
             }
         ),
-        12..16 | 28..32 => *err == BlobError::ReservedNotZero,
+        12..16 | 28..64 => *err == BlobError::ReservedNotZero,
         16..24 => matches!(err, BlobError::Truncated { .. } | BlobError::TrailingBytes { .. }),
         _ => matches!(err, BlobError::ChecksumMismatch { .. }),
     }
