@@ -121,21 +121,12 @@ impl Triangle {
         let (a, b, c) = (shear(a), shear(b), shear(c));
         let (ax, ay, bx, by, cx, cy) = (a.x, a.y, b.x, b.y, c.x, c.y);
         let (u, v, w) = (cx * by - cy * bx, ax * cy - ay * cx, bx * ay - by * ax);
-        // Rounding is monotonic, so each edge function has its exact sign or
-        // is zero. On an edge in single precision, redo the edge functions in
-        // double, where these products are exact, so that the two triangles
-        // sharing the edge decide consistently (and a tiny value does not
-        // round to zero and lose its sign).
-        let inside = if u == 0.0 || v == 0.0 || w == 0.0 {
-            let (ax, ay, bx, by, cx, cy) = (
-                f64::from(ax),
-                f64::from(ay),
-                f64::from(bx),
-                f64::from(by),
-                f64::from(cx),
-                f64::from(cy),
-            );
-            edge_signs_agree(cx * by - cy * bx, ax * cy - ay * cx, bx * ay - by * ax)
+        // Rounding is monotonic, so a finite nonzero edge function has its
+        // exact sign. A zero (on an edge) or a non-finite one (an overflow
+        // near f32's limit) is decided again in double: see `edge_signs_wide`.
+        let unsure = |x: f32| x == 0.0 || !x.is_finite();
+        let inside = if unsure(u) || unsure(v) || unsure(w) {
+            edge_signs_wide(s, o, &self.v, [a, b, c])
         } else {
             edge_signs_agree(u, v, w)
         };
@@ -144,7 +135,9 @@ impl Triangle {
         }
         // The edge tests decided *whether* the line meets the triangle; the
         // hit parameter comes from the plane equation in double precision,
-        // where the vertex-minus-origin differences are exact. So a hit at
+        // where the vertex-minus-origin differences are exact (for
+        // coordinates within 2²⁹ of each other in magnitude) and cannot
+        // overflow. So a hit at
         // exactly `tmin` or `tmax` (an origin on the triangle's plane, say) is
         // decided as an exact evaluation decides it, not by the rounding of
         // the sheared frame. Only triangles that pass the edge tests get here.
@@ -171,13 +164,42 @@ impl Triangle {
 
 /// The line meets the triangle when the three edge functions do not have
 /// strictly opposite signs (a zero is on an edge, edges count). All three
-/// zero means a degenerate triangle or a ray in its plane: no hit.
+/// zero means a degenerate triangle or a ray in its plane: no hit. Written so
+/// that a NaN fails every comparison and so never counts as on an edge.
 #[inline]
 fn edge_signs_agree<T: PartialOrd + Default>(u: T, v: T, w: T) -> bool {
     let zero = T::default();
-    let any_negative = u < zero || v < zero || w < zero;
-    let any_positive = u > zero || v > zero || w > zero;
-    !(any_negative && any_positive) && (any_negative || any_positive)
+    let all_non_negative = u >= zero && v >= zero && w >= zero;
+    let all_non_positive = u <= zero && v <= zero && w <= zero;
+    (all_non_negative || all_non_positive) && !(u == zero && v == zero && w == zero)
+}
+
+/// The edge test in double, for a triangle on whose edge the ray passes or
+/// whose single-precision edge functions overflowed. A vertex whose sheared
+/// `f32` coordinates `sheared` are finite keeps them, so a triangle that
+/// shares its edge and stays in single precision decides that edge alike
+/// (products of `f32` values are exact in `f64`); a vertex whose `f32`
+/// coordinates overflowed is sheared again in double from its original
+/// coordinates, where nothing overflows (|x| ≤ 2·f32::MAX, products below
+/// 2³⁰⁰). The edge functions are then finite, and their signs watertight as
+/// in single precision, since each vertex is mapped the same way in every
+/// triangle.
+#[cold]
+#[inline(never)]
+fn edge_signs_wide(s: &Shear, origin: Vec3A, vertices: &[[f32; 3]; 3], sheared: [Vec3A; 3]) -> bool {
+    let [sx, sy, _] = s.scale.to_array().map(f64::from);
+    let wide = |vertex: &[f32; 3], sheared: Vec3A| -> (f64, f64) {
+        if sheared.x.is_finite() && sheared.y.is_finite() {
+            return (f64::from(sheared.x), f64::from(sheared.y));
+        }
+        let d = Vec3::from_array(*vertex).as_dvec3() - Vec3::from(origin).as_dvec3();
+        let [d] = s.frame.permute([d]);
+        (d.x - sx * d.z, d.y - sy * d.z)
+    };
+    let (ax, ay) = wide(&vertices[0], sheared[0]);
+    let (bx, by) = wide(&vertices[1], sheared[1]);
+    let (cx, cy) = wide(&vertices[2], sheared[2]);
+    edge_signs_agree(cx * by - cy * bx, ax * cy - ay * cx, bx * ay - by * ax)
 }
 
 /// The per-ray constants of the watertight triangle test.
@@ -221,7 +243,7 @@ impl Frame {
     /// memory) and one branch for all of them, which goes the same way for
     /// every triangle of a ray.
     #[inline(always)]
-    fn permute<const N: usize>(self, vs: [Vec3A; N]) -> [Vec3A; N] {
+    fn permute<V: Vec3Swizzles + Copy, const N: usize>(self, vs: [V; N]) -> [V; N] {
         match self {
             Frame::Xyz => vs,
             Frame::Yzx => vs.map(|v| v.yzx()),

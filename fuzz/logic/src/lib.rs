@@ -10,13 +10,14 @@
 //! | target  | input | asserts |
 //! |---------|-------|---------|
 //! | [`blob`]  | a control byte and blob bytes | validation never panics; an accepted tree traces as brute force does, round-trips through the writer; a misaligned buffer is refused as such |
-//! | [`trace`] | ray bit patterns | on fixed valid blobs: `occluded` = brute force, counted = reference, visits ≤ nodes |
+//! | [`trace`] | ray bit patterns | on fixed valid blobs: `occluded` = brute force = exact arithmetic (where it decides), counted = reference, visits ≤ nodes |
 //! | [`bake`]  | a soup on an integer grid, rays, build parameters | SAH, SRDH, `ordered`, `srdh_stage`, `bake` and `bake_with_rays` succeed exactly when the parameters are valid, and every tree answers as brute force; all-hits is exact |
 //! | [`scene`] | `scene.toml` text, a NUL, OBJ text | parsing gives an error or a valid scene, never a panic; a valid scene bakes |
 
 mod bake;
 mod blob;
 mod check;
+pub mod exact;
 mod input;
 mod scene;
 pub mod seeds;

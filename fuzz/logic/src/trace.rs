@@ -1,6 +1,7 @@
 //! The `trace` target: arbitrary rays through valid blobs.
 
 use crate::check::check_rays;
+use crate::exact::{segment_meets_soup, Exact};
 use crate::input::Reader;
 use srdh_build::blob::{encode_blob, BlobBytes};
 use srdh_build::sah::{build_sah, SahConfig};
@@ -52,7 +53,8 @@ const MAX_RAYS: usize = 256;
 ///
 /// Every ray goes through three blobs baked once from a fixed soup (SAH trees
 /// with leaves of one and eight triangles, one with all four kernels mixed):
-/// `occluded` must equal brute force over the blob's triangles, the counted
+/// `occluded` must equal brute force over the blob's triangles and exact
+/// arithmetic (`crate::exact`) wherever that decides, the counted
 /// and reference traversals must agree with it, and the visits must be
 /// bounded by the tree's size.
 pub fn trace(data: &[u8]) {
@@ -60,6 +62,14 @@ pub fn trace(data: &[u8]) {
     for blob in blobs() {
         let view = BvhView::from_bytes(blob).expect("a baked blob validates");
         check_rays(&view, view.triangles(), &rays);
+        for ray in &rays {
+            let hit = srdh_core::occluded(&view, ray);
+            let exact = segment_meets_soup(view.triangles(), ray);
+            assert!(
+                exact == Exact::Near || hit == (exact == Exact::Hit),
+                "occluded is {hit}, exact arithmetic says {exact:?}, for {ray:?}"
+            );
+        }
     }
 }
 
@@ -115,7 +125,8 @@ fn grid_tag(x: f32) -> Option<u8> {
 /// The fixed soup the `trace` blobs are baked from: a closed unit cube (rays
 /// through its shared edges and vertices must not leak), a 2×2 grid of
 /// squares sharing a centre vertex, a sliver, a zero-area triangle, a tilted
-/// triangle, one with denormal extent and one with huge coordinates.
+/// triangle, one with denormal extent, one with huge coordinates and one
+/// spanning ±f32::MAX (whose vertex − origin differences overflow `f32`).
 #[must_use]
 pub fn soup() -> Vec<Triangle> {
     let mut tris = Vec::new();
@@ -151,6 +162,11 @@ pub fn soup() -> Vec<Triangle> {
         [-1e30, -1e30, -10.0],
         [1e30, -1e30, -10.0],
         [0.0, 1e30, -10.0],
+    ));
+    tris.push(Triangle::new(
+        [-f32::MAX, -f32::MAX, -20.0],
+        [f32::MAX, -f32::MAX, f32::MAX],
+        [0.0, f32::MAX, -f32::MAX],
     ));
     tris
 }
