@@ -124,11 +124,14 @@ impl Triangle {
         // Rounding is monotonic, so a finite nonzero edge function has its
         // exact sign. A zero (on an edge) or a non-finite one (an overflow
         // near f32's limit) is decided again in double: see `edge_signs_wide`.
-        let unsure = |x: f32| x == 0.0 || !x.is_finite();
-        let inside = if unsure(u) || unsure(v) || unsure(w) {
+        // In integers: |x|'s bits minus one are below those of f32::MAX
+        // exactly when x is finite and nonzero.
+        let unsure = |x: f32| (x.to_bits() & 0x7fff_ffff).wrapping_sub(1) >= f32::MAX.to_bits();
+        let inside = if unsure(u) | unsure(v) | unsure(w) {
             edge_signs_wide(s, o, &self.v, [a, b, c])
         } else {
-            edge_signs_agree(u, v, w)
+            // All nonzero: inside when the three sign bits agree.
+            (u.to_bits() ^ v.to_bits()) | (u.to_bits() ^ w.to_bits()) < 0x8000_0000
         };
         if !inside {
             return None;
