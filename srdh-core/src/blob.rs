@@ -77,6 +77,12 @@ pub enum BlobError {
         /// [`FORMAT_VERSION`].
         supported: u32,
     },
+    /// The header's byte-order mark is neither [`BYTE_ORDER_MARK`] nor its
+    /// swap: the header is corrupt.
+    BadByteOrderMark {
+        /// The word at bytes 12..16, read little-endian.
+        found: u32,
+    },
     /// The header's reserved word is not zero.
     ReservedNotZero,
     /// The payload's CRC-32 differs from the header's.
@@ -118,6 +124,10 @@ impl fmt::Display for BlobError {
             BlobError::UnsupportedVersion { found, supported } => {
                 write!(f, "blob format version {found}, this build reads version {supported}")
             }
+            BlobError::BadByteOrderMark { found } => write!(
+                f,
+                "blob header's byte-order mark is {found:#010x}, not {BYTE_ORDER_MARK:#010x} (a corrupt header)"
+            ),
             BlobError::ReservedNotZero => write!(f, "blob header's reserved word is not zero"),
             BlobError::ChecksumMismatch { stored, computed } => write!(
                 f,
@@ -342,7 +352,11 @@ fn payload(bytes: &[u8]) -> Result<&[u8], BlobError> {
             supported: FORMAT_VERSION,
         });
     }
-    if le_u32(bytes, 12) != BYTE_ORDER_MARK || le_u32(bytes, 28) != 0 {
+    let mark = le_u32(bytes, 12);
+    if mark != BYTE_ORDER_MARK {
+        return Err(BlobError::BadByteOrderMark { found: mark });
+    }
+    if le_u32(bytes, 28) != 0 {
         return Err(BlobError::ReservedNotZero);
     }
     let mut len = [0u8; 8];

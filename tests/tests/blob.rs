@@ -136,7 +136,8 @@ fn expect_for_offset(offset: usize, err: &BlobError) -> bool {
     match offset {
         0..8 => *err == BlobError::BadMagic,
         8..12 => matches!(err, BlobError::UnsupportedVersion { supported: 1, .. }),
-        12..16 | 28..32 => *err == BlobError::ReservedNotZero,
+        12..16 => matches!(err, BlobError::BadByteOrderMark { .. }),
+        28..32 => *err == BlobError::ReservedNotZero,
         16..24 => matches!(err, BlobError::Truncated { .. } | BlobError::TrailingBytes { .. }),
         _ => matches!(err, BlobError::ChecksumMismatch { .. }),
     }
@@ -289,6 +290,14 @@ fn bad_header_fields_are_named() {
         Err(BlobError::WrongEndianness)
     );
     assert_eq!(with(28, &[0, 0, 1, 0]), Err(BlobError::ReservedNotZero));
+    // A corrupt mark is named as such, with what was found.
+    assert_eq!(
+        with(12, &[0x0D, 0x0C, 0x0B, 0x0B]),
+        Err(BlobError::BadByteOrderMark { found: 0x0B0B_0C0D })
+    );
+    assert!(BlobError::BadByteOrderMark { found: 0x0B0B_0C0D }
+        .to_string()
+        .contains("byte-order mark is 0x0b0b0c0d"));
     assert!(matches!(
         with(24, &[0; 4]),
         Err(BlobError::ChecksumMismatch { stored: 0, .. })
