@@ -167,6 +167,14 @@ pub enum SceneError {
         /// The I/O error.
         source: io::Error,
     },
+    /// A line of the mesh is not UTF-8 text.
+    #[error("{}: line {line}: not UTF-8 text (is it an OBJ file?)", path.display())]
+    ObjNotUtf8 {
+        /// The OBJ file.
+        path: PathBuf,
+        /// The line, from 1.
+        line: usize,
+    },
     /// The OBJ parser rejected the mesh.
     #[error("{}: {location}: {source}", path.display())]
     Obj {
@@ -463,6 +471,8 @@ struct ObjLines<R> {
     /// Positions, texture coordinates and normals defined so far.
     defined: [usize; 3],
     bad_index: Option<BadIndex>,
+    /// The first line that is not UTF-8.
+    not_utf8: Option<usize>,
 }
 
 /// A face index [`ObjLines`] refused.
@@ -485,6 +495,7 @@ impl<R: BufRead> ObjLines<R> {
             lines: 0,
             defined: [0; 3],
             bad_index: None,
+            not_utf8: None,
         }
     }
 
@@ -497,7 +508,8 @@ impl<R: BufRead> ObjLines<R> {
     /// into words as tobj splits it.
     fn check(&mut self) {
         let Ok(text) = std::str::from_utf8(&self.line) else {
-            return; // tobj reports a line that is not UTF-8
+            self.not_utf8 = Some(self.lines);
+            return;
         };
         let mut words = text.split_whitespace();
         match words.next() {
@@ -549,6 +561,11 @@ impl<R: BufRead> BufRead for ObjLines<R> {
             self.consumed = 0;
             if self.inner.read_until(b'\n', &mut self.line)? > 0 {
                 self.lines += 1;
+                // A UTF-8 byte-order mark, as some editors write, is not part
+                // of the first line's text.
+                if self.lines == 1 && self.line.starts_with(b"\xEF\xBB\xBF") {
+                    self.line.drain(..3);
+                }
                 self.check();
                 if self.bad_index.is_some() {
                     self.line.clear();
@@ -585,6 +602,12 @@ pub fn parse_obj(reader: impl BufRead, path: &Path) -> Result<Vec<Triangle>, Sce
     };
     // Materials play no part in shadow rays; never open the `.mtl`.
     let loaded = tobj::load_obj_buf(&mut reader, &options, |_| Ok(Default::default()));
+    if let Some(line) = reader.not_utf8 {
+        return Err(SceneError::ObjNotUtf8 {
+            path: path.to_owned(),
+            line,
+        });
+    }
     if let Some(bad) = reader.bad_index {
         return Err(SceneError::ObjIndex {
             path: path.to_owned(),
@@ -647,10 +670,20 @@ pub fn parse_obj(reader: impl BufRead, path: &Path) -> Result<Vec<Triangle>, Sce
 /// [`SceneError::MeshRead`] when the file cannot be opened, and everything
 /// [`parse_obj`] reports.
 pub fn load_obj(path: &Path) -> Result<Vec<Triangle>, SceneError> {
-    let file = std::fs::File::open(path).map_err(|source| SceneError::MeshRead {
+    let read_err = |source| SceneError::MeshRead {
         path: path.to_owned(),
         source,
-    })?;
+    };
+    // Look first: opening a FIFO would block, and reading a directory fails
+    // as "read error" at line 1.
+    let meta = std::fs::metadata(path).map_err(read_err)?;
+    if meta.is_dir() {
+        return Err(read_err(io::Error::other("it is a directory, not a file")));
+    }
+    if !meta.is_file() {
+        return Err(read_err(io::Error::other("not a regular file")));
+    }
+    let file = std::fs::File::open(path).map_err(read_err)?;
     parse_obj(BufReader::with_capacity(1 << 20, file), path)
 }
 
@@ -964,6 +997,29 @@ f -3 -2 -1
             "{err:?}"
         );
         assert_eq!(err.to_string(), "m.obj: line 3: position parse error");
+        // Not text: say so, not "read error".
+        let err = parse_obj(
+            &b"v 0 0 0\nv 1 0 0\nv 0 1 \xff\xfe\nf 1 2 3\n"[..],
+            Path::new("m.obj"),
+        )
+        .unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "m.obj: line 3: not UTF-8 text (is it an OBJ file?)"
+        );
+        // A UTF-8 byte-order mark before the first line is skipped.
+        let bom = parse_obj(
+            &b"\xEF\xBB\xBFv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"[..],
+            Path::new("m.obj"),
+        );
+        assert_eq!(bom.unwrap().len(), 1);
+        // A directory as the mesh.
+        let dir = tempfile::tempdir().unwrap();
+        let err = load_obj(dir.path()).unwrap_err();
+        assert!(
+            err.to_string().ends_with("it is a directory, not a file"),
+            "{err}"
+        );
         // The last line, without a newline.
         let err = obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 x");
         assert!(
@@ -1008,16 +1064,7 @@ f -3 -2 -1
         );
         // Not UTF-8.
         let err = parse_obj(&b"v 0 0 0\n\xff\n"[..], Path::new("m.obj")).unwrap_err();
-        assert!(
-            matches!(
-                err,
-                SceneError::Obj {
-                    location: ObjLocation::Line(2),
-                    ..
-                }
-            ),
-            "{err:?}"
-        );
+        assert!(matches!(err, SceneError::ObjNotUtf8 { line: 2, .. }), "{err:?}");
     }
 
     #[test]
