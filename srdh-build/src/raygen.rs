@@ -165,11 +165,26 @@ fn light_point(light: &Light, px: u32, py: u32, pixel: u64, index: u64, seed: u6
 /// degenerate camera gives no rays.
 #[must_use]
 pub fn shadow_rays(scene: &Scene, bvh: &BvhView<'_>, resolution: u32, seed: u64) -> Vec<Ray> {
-    // Room for half the pixels hitting: only a hint, so a huge resolution's
-    // guess that memory cannot hold is not an (aborting) allocation failure.
+    try_shadow_rays(scene, bvh, resolution, seed).unwrap_or_else(|e| e.abort())
+}
+
+/// [`shadow_rays`], reserving every array fallibly: a render too large for
+/// the memory at hand is an [`OutOfMemory`] error, not an abort.
+///
+/// # Errors
+/// [`OutOfMemory`] naming the array and its size in bytes.
+pub fn try_shadow_rays(
+    scene: &Scene,
+    bvh: &BvhView<'_>,
+    resolution: u32,
+    seed: u64,
+) -> Result<Vec<Ray>, OutOfMemory> {
+    let origins = shadow_origins(scene, bvh, resolution)?;
+    let count = origins.len().saturating_mul(scene.lights.len());
     let mut rays = Vec::new();
-    let _ = rays.try_reserve(scene.lights.len().saturating_mul((resolution as usize).pow(2)) / 2);
-    for (pixel, origin) in shadow_origins(scene, bvh, resolution) {
+    rays.try_reserve_exact(count)
+        .map_err(|_| OutOfMemory::of::<Ray>("shadow rays", count))?;
+    for (pixel, origin) in origins {
         // Both fit: pixel < resolution², so each quotient is below resolution.
         let (px, py) = (
             (pixel % u64::from(resolution)) as u32,
@@ -181,7 +196,37 @@ pub fn shadow_rays(scene: &Scene, bvh: &BvhView<'_>, resolution: u32, seed: u64)
             rays.push(Ray::new(origin, dir.to_array(), 0.0, SHADOW_TMAX));
         }
     }
-    rays
+    Ok(rays)
+}
+
+/// An array of a render could not be allocated.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("the {what} need {bytes} bytes ({count} of them), more than can be allocated here")]
+pub struct OutOfMemory {
+    /// What the array holds.
+    pub what: &'static str,
+    /// Its elements.
+    pub count: usize,
+    /// Its bytes.
+    pub bytes: u128,
+}
+
+impl OutOfMemory {
+    fn of<T>(what: &'static str, count: usize) -> OutOfMemory {
+        OutOfMemory {
+            what,
+            count,
+            bytes: count as u128 * std::mem::size_of::<T>() as u128,
+        }
+    }
+
+    /// End the process as an infallible allocation would.
+    fn abort(&self) -> ! {
+        let layout =
+            std::alloc::Layout::from_size_align(usize::try_from(self.bytes).unwrap_or(usize::MAX) & !7, 8)
+                .unwrap_or(std::alloc::Layout::new::<u8>());
+        std::alloc::handle_alloc_error(layout)
+    }
 }
 
 /// The row-major indices (`py·N + px`) of the pixels whose primary ray hits,
@@ -190,6 +235,7 @@ pub fn shadow_rays(scene: &Scene, bvh: &BvhView<'_>, resolution: u32, seed: u64)
 #[must_use]
 pub fn hit_pixels(scene: &Scene, bvh: &BvhView<'_>, resolution: u32) -> Vec<u64> {
     shadow_origins(scene, bvh, resolution)
+        .unwrap_or_else(|e| e.abort())
         .into_iter()
         .map(|(pixel, _)| pixel)
         .collect()
@@ -197,24 +243,38 @@ pub fn hit_pixels(scene: &Scene, bvh: &BvhView<'_>, resolution: u32) -> Vec<u64>
 
 /// `(pixel, shadow ray origin)` for every pixel that hits, in row-major order.
 /// Pixel numbers are `u64`: `py·N + px` outgrows `u32` from `N = 65536`.
-fn shadow_origins(scene: &Scene, bvh: &BvhView<'_>, resolution: u32) -> Vec<(u64, [f32; 3])> {
+fn shadow_origins(
+    scene: &Scene,
+    bvh: &BvhView<'_>,
+    resolution: u32,
+) -> Result<Vec<(u64, [f32; 3])>, OutOfMemory> {
     let Some(frame) = Frame::new(scene) else {
-        return Vec::new();
+        return Ok(Vec::new());
     };
     let scale = scene.bounds_diagonal();
     // Rows in parallel, collected in order: deterministic on any thread count.
     let rows: Vec<Vec<(u64, [f32; 3])>> = (0..resolution)
         .into_par_iter()
         .map(|py| {
-            (0..resolution)
-                .filter_map(|px| {
-                    let origin = shadow_origin(&frame, bvh, scale, px, py, resolution)?;
-                    Some((u64::from(py) * u64::from(resolution) + u64::from(px), origin))
-                })
-                .collect()
+            let mut row = Vec::new();
+            row.try_reserve_exact(resolution as usize)
+                .map_err(|_| OutOfMemory::of::<(u64, [f32; 3])>("pixels of a row", resolution as usize))?;
+            row.extend((0..resolution).filter_map(|px| {
+                let origin = shadow_origin(&frame, bvh, scale, px, py, resolution)?;
+                Some((u64::from(py) * u64::from(resolution) + u64::from(px), origin))
+            }));
+            Ok(row)
         })
-        .collect();
-    rows.concat()
+        .collect::<Result<_, OutOfMemory>>()?;
+    let count = rows.iter().map(Vec::len).sum();
+    let mut origins = Vec::new();
+    origins
+        .try_reserve_exact(count)
+        .map_err(|_| OutOfMemory::of::<(u64, [f32; 3])>("shadow ray origins", count))?;
+    for row in rows {
+        origins.extend(row);
+    }
+    Ok(origins)
 }
 
 /// The shadow ray origin of pixel `(px, py)`, or `None` when its primary ray
