@@ -1,6 +1,9 @@
 //! Atomic file replacement: every file this crate writes goes through
 //! [`write_atomic`], so a reader (or the next run) sees either the old file or
-//! the complete new one, never a prefix left by a killed process.
+//! the complete new one, never a prefix left by a killed process. An output
+//! that is not a regular file is never replaced: a character device or FIFO
+//! (`/dev/null`, a pipe) is written into, a symbolic link's target is
+//! replaced, anything else is refused.
 
 use std::io::{self, BufWriter, Write};
 use std::path::{Path, PathBuf};
@@ -29,6 +32,23 @@ pub fn write_atomic<F>(path: &Path, write: F) -> io::Result<()>
 where
     F: FnOnce(&mut dyn Write) -> io::Result<()>,
 {
+    let path = &resolve_links(path)?;
+    match Output::of(path) {
+        Output::Stream => {
+            // Written into, never created or truncated: it cannot be half-written.
+            let file = std::fs::OpenOptions::new().write(true).open(path)?;
+            let mut writer = BufWriter::new(file);
+            write(&mut writer)?;
+            return writer.flush();
+        }
+        Output::Other => {
+            return Err(io::Error::new(
+                io::ErrorKind::InvalidInput,
+                "not a regular file, character device or FIFO",
+            ))
+        }
+        Output::File => {}
+    }
     let (dir, prefix) = temporary_prefix(path);
     let mut builder = tempfile::Builder::new();
     builder.prefix(&prefix).suffix(".tmp").rand_bytes(RANDOM_LEN);
@@ -48,6 +68,70 @@ where
     temp.as_file().sync_all()?;
     temp.persist(path).map_err(|e| e.error)?;
     Ok(())
+}
+
+/// What an output path names, its links followed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Output {
+    /// A regular file, or nothing yet: replaced atomically.
+    File,
+    /// A character device or FIFO: written into.
+    Stream,
+    /// A directory, block device or socket: refused.
+    Other,
+}
+
+impl Output {
+    /// What `path` (its links followed) names; [`Output::File`] when it
+    /// cannot be looked at (absent, say), and writing it will tell why.
+    #[must_use]
+    pub fn of(path: &Path) -> Output {
+        match std::fs::metadata(path) {
+            Ok(meta) if is_stream(&meta) => Output::Stream,
+            Ok(meta) if !meta.is_file() => Output::Other,
+            _ => Output::File,
+        }
+    }
+}
+
+#[cfg(unix)]
+fn is_stream(meta: &std::fs::Metadata) -> bool {
+    use std::os::unix::fs::FileTypeExt;
+    meta.file_type().is_char_device() || meta.file_type().is_fifo()
+}
+
+#[cfg(not(unix))]
+fn is_stream(_: &std::fs::Metadata) -> bool {
+    false
+}
+
+/// Most symbolic links [`resolve_links`] follows, as Linux's `ELOOP` limit.
+const MAX_LINKS: usize = 40;
+
+/// `path` with its symbolic links followed to what they finally name (which
+/// need not exist yet), so that replacing it replaces the link's target,
+/// not the link.
+///
+/// # Errors
+/// When a link cannot be read, or more than 40 are chained (a loop).
+pub fn resolve_links(path: &Path) -> io::Result<PathBuf> {
+    let mut path = path.to_owned();
+    for _ in 0..MAX_LINKS {
+        match std::fs::symlink_metadata(&path) {
+            Ok(meta) if meta.file_type().is_symlink() => {
+                let target = std::fs::read_link(&path)?;
+                path = match path.parent() {
+                    Some(dir) if target.is_relative() => dir.join(target),
+                    _ => target,
+                };
+            }
+            _ => return Ok(path),
+        }
+    }
+    Err(io::Error::other(format!(
+        "more than {MAX_LINKS} symbolic links from {}",
+        path.display()
+    )))
 }
 
 /// The directory of `path`'s temporaries and their name prefix, `.NAME.`.
@@ -138,6 +222,25 @@ mod tests {
         assert_eq!(err.to_string(), "killed half way");
         assert_eq!(std::fs::read(&path).unwrap(), b"old");
         assert_eq!(leftovers(dir.path()), ["out.bin"]);
+    }
+
+    #[test]
+    fn a_symbolic_link_is_followed_and_a_device_written_into() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("target.bin");
+        std::fs::write(&target, b"old").unwrap();
+        let link = dir.path().join("link.bin");
+        #[cfg(unix)]
+        {
+            std::os::unix::fs::symlink("target.bin", &link).unwrap();
+            write_atomic(&link, |w| w.write_all(b"new")).unwrap();
+            assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
+            assert_eq!(std::fs::read(&target).unwrap(), b"new");
+            write_atomic(Path::new("/dev/null"), |w| w.write_all(b"discarded")).unwrap();
+            assert_eq!(Output::of(Path::new("/dev/null")), Output::Stream);
+        }
+        assert_eq!(Output::of(dir.path()), Output::Other);
+        assert!(write_atomic(dir.path(), |w| w.write_all(b"x")).is_err());
     }
 
     #[test]

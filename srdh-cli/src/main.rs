@@ -2,6 +2,7 @@
 //! and compare them.
 
 mod commands;
+mod output;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -30,7 +31,10 @@ enum Command {
     /// whole new one, even if the bake is killed. A process killed while
     /// writing that temporary cannot remove it; a later bake to the same
     /// output removes such leftovers once they are ten minutes old (a
-    /// younger one may belong to a bake still running).
+    /// younger one may belong to a bake still running). An output that is a
+    /// character device or FIFO (`-o /dev/null`) is written into, never
+    /// replaced; a symbolic link's target is replaced and the link kept; an
+    /// output that is the same file as an input is refused.
     ///
     /// Limits: a blob's payload is at most 2 GiB (i32::MAX bytes), 32 bytes
     /// per node and 36 per triangle. Trees of typical scenes have about one
@@ -76,6 +80,15 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        // The reader of a pipe went away: end quietly, as ripgrep does.
+        Err(e)
+            if e.chain().any(|c| {
+                c.downcast_ref::<output::StdoutError>()
+                    .is_some_and(output::StdoutError::is_broken_pipe)
+            }) =>
+        {
+            ExitCode::SUCCESS
+        }
         Err(e) => {
             eprintln!("srdh: error: {}", one_line(&e));
             ExitCode::FAILURE

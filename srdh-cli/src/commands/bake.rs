@@ -1,6 +1,7 @@
 //! `srdh bake`
 
 use super::SceneArg;
+use crate::output::outln;
 use anyhow::Context;
 use clap::ValueEnum as _;
 use srdh_build::atomic::remove_stale_temporaries;
@@ -265,7 +266,9 @@ impl BuildArgs {
 pub struct Args {
     #[command(flatten)]
     scene: SceneArg,
-    /// Where to write the blob (replaced atomically).
+    /// Where to write the blob: a file is replaced atomically (a symbolic
+    /// link's target is), a character device or FIFO such as `/dev/null` is
+    /// written into; never one of the inputs.
     #[arg(short, long)]
     output: PathBuf,
     /// What to bake.
@@ -290,7 +293,15 @@ pub struct Args {
 }
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
-    super::check_output(&args.output)?;
+    let mut inputs = args.scene.files()?;
+    if let Some(path) = &args.train_rays {
+        super::check_input(path)?;
+        inputs.push(path.clone());
+    }
+    super::check_output(
+        &args.output,
+        &inputs.iter().map(PathBuf::as_path).collect::<Vec<_>>(),
+    )?;
     if args.sah_kernel.is_some() && !matches!(args.method, MethodArg::Sah) {
         anyhow::bail!(
             "--sah-kernel sets the kernel of a --method sah tree; --method {} chooses each node's kernel from the training rays",
@@ -334,7 +345,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         )
     })?;
     for stale in remove_stale_temporaries(&args.output, STALE_TEMPORARY_AGE).unwrap_or_default() {
-        println!("removed {}, left by an interrupted write", stale.display());
+        outln!("removed {}, left by an interrupted write", stale.display());
     }
     let start = Instant::now();
     let (bvh, times) = match &train_rays {
@@ -350,7 +361,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let bytes = std::fs::metadata(&args.output)
         .with_context(|| format!("cannot read {} back", args.output.display()))?
         .len();
-    println!(
+    outln!(
         "baked {} triangles into {} nodes (depth {}, {:?}): {} in {}",
         bvh.triangles().len(),
         bvh.nodes().len(),
@@ -359,7 +370,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         super::human_bytes(bytes),
         args.output.display()
     );
-    println!("load {load_s:.3} s, bake {bake_s:.3} s, write {write_s:.3} s");
+    outln!("load {load_s:.3} s, bake {bake_s:.3} s, write {write_s:.3} s");
     let mut stages = format!("stages: SAH {:.3} s", times.sah_s);
     if config.method != Method::Sah {
         let training = match &args.train_rays {
@@ -410,7 +421,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             }
         }
     }
-    println!("{stages}");
+    outln!("{stages}");
     if let Some(path) = &args.train_rays {
         if times.train_rays_occluded == 0 {
             eprintln!(

@@ -1,5 +1,6 @@
 //! `srdh bench`
 
+use crate::output::outln;
 use indicatif::{ProgressBar, ProgressStyle};
 use srdh_build::bench::{run_bench, BenchConfig, BenchReport, Progress};
 use std::path::{Path, PathBuf};
@@ -32,7 +33,9 @@ pub struct Args {
     /// Also draw cost per ray against preprocessing time, per method, as an SVG here.
     #[arg(long, value_name = "SVG")]
     chart: Option<PathBuf>,
-    /// Also write the report as JSON here.
+    /// Also write the report as JSON here (a file is replaced atomically,
+    /// a symbolic link's target is, a character device or FIFO is written
+    /// into; never an input).
     #[arg(long)]
     json: Option<PathBuf>,
     #[command(flatten)]
@@ -68,8 +71,13 @@ impl Drop for Spinner {
 }
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
+    let mut inputs = args.scene.files()?;
+    if let Some(path) = &args.train_rays {
+        super::check_input(path)?;
+    }
+    inputs.extend(args.eval.test_rays.iter().chain(&args.train_rays).cloned());
     for path in args.json.iter().chain(&args.chart) {
-        super::check_output(path)?;
+        super::check_output(path, &inputs.iter().map(PathBuf::as_path).collect::<Vec<_>>())?;
     }
     let scene = args.scene.load()?;
     let name = args.scene.name();
@@ -93,7 +101,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         Some(path) => TrainedOn::File(path),
         None => TrainedOn::PreRender(args.train_res),
     };
-    print_report(&report, &trained_on);
+    print_report(&report, &trained_on)?;
     if let Some(path) = &args.json {
         super::write_json(path, &report)?;
     }
@@ -132,8 +140,8 @@ impl std::fmt::Display for TrainedOn<'_> {
 }
 
 /// The comparison table.
-pub fn print_report(report: &BenchReport, trained_on: &TrainedOn<'_>) {
-    println!(
+pub fn print_report(report: &BenchReport, trained_on: &TrainedOn<'_>) -> anyhow::Result<()> {
+    outln!(
         "{}: {} triangles; {} test rays, {:.1}% occluded; trained on {} rays ({trained_on})",
         report.scene,
         report.triangles,
@@ -150,12 +158,19 @@ pub fn print_report(report: &BenchReport, trained_on: &TrainedOn<'_>) {
         .max()
         .unwrap_or(0)
         .max("method".len());
-    println!(
+    outln!(
         "{:<width$} {:>9} {:>9} {:>9} {:>10} {:>8} {:>8} {:>10}",
-        "method", "nodes/ray", "tris/ray", "cost/ray", "vs best", "Mrays/s", "build s", "bytes"
+        "method",
+        "nodes/ray",
+        "tris/ray",
+        "cost/ray",
+        "vs best",
+        "Mrays/s",
+        "build s",
+        "bytes"
     );
     for m in &report.methods {
-        println!(
+        outln!(
             "{:<width$} {:>9.2} {:>9.2} {:>9.2} {:>+9.1}% {:>8} {:>8.3} {:>10}",
             m.name,
             m.nodes_per_ray,
@@ -173,7 +188,7 @@ pub fn print_report(report: &BenchReport, trained_on: &TrainedOn<'_>) {
         TrainedOn::PreRender(_) => format!("training render {:.3} s", s.train_rays_s),
         TrainedOn::File(_) => "training rays given".to_owned(),
     };
-    println!(
+    outln!(
         "stages: SAH {:.3} s, {training}, all-hits {:.3} s, SRDH(all) {:.3} s = {:.2}× SAH; all preprocessing {:.3} s = {:.2}× SAH",
         s.sah_s,
         s.all_hits_s,
@@ -185,14 +200,14 @@ pub fn print_report(report: &BenchReport, trained_on: &TrainedOn<'_>) {
     let ratios = &report.stage_ratios;
     if ratios.rounds > 1 {
         let (stage, all) = (&ratios.srdh_stage, &ratios.all_preprocessing);
-        println!(
+        outln!(
             "over {} rounds, median (range): SRDH(all) stage {:.2}× ({:.2}–{:.2}×) SAH; all preprocessing {:.2}× ({:.2}–{:.2}×) SAH",
             ratios.rounds, stage.median, stage.min, stage.max, all.median, all.min, all.max
         );
     }
     let kept = &report.hit_exponents_kept;
     let axes = &report.kernel_axes_kept;
-    println!(
+    outln!(
         "hit exponent kept: srdh-lr {}, srdh-all {} ({} axis){}",
         kept.srdh_lr,
         kept.srdh_all,
@@ -204,7 +219,7 @@ pub fn print_report(report: &BenchReport, trained_on: &TrainedOn<'_>) {
         )
     );
     if let Some(kept) = &report.estimates_kept {
-        println!(
+        outln!(
             "estimate kept: srdh-lr {}, srdh-all {}{}",
             kept.srdh_lr,
             kept.srdh_all,
@@ -212,7 +227,7 @@ pub fn print_report(report: &BenchReport, trained_on: &TrainedOn<'_>) {
         );
     }
     if let Some(kept) = &report.shapings_kept {
-        println!(
+        outln!(
             "shaped with: srdh-all {}{}",
             kept.srdh_all,
             perfect(kept.srdh_perfect)
@@ -228,12 +243,13 @@ pub fn print_report(report: &BenchReport, trained_on: &TrainedOn<'_>) {
     .filter_map(|&(name, kept)| kept.then_some(name))
     .collect();
     if !kept_sah_tree.is_empty() {
-        println!(
+        outln!(
             "kept the SAH tree with kernels chosen from the rays (the restructured tree cost them more): {}",
             kept_sah_tree.join(", ")
         );
     }
-    println!("cost = box tests + triangle tests per ray; \"vs best\" compares with the cheapest fixed-order SAH baseline");
+    outln!("cost = box tests + triangle tests per ray; \"vs best\" compares with the cheapest fixed-order SAH baseline");
+    Ok(())
 }
 
 /// `, srdh-perfect WHAT` when `srdh-perfect` was built, else nothing.

@@ -1,6 +1,7 @@
 //! `srdh demo`: the main job on the embedded default scene.
 
 use super::bench::{print_report, Spinner, TrainedOn};
+use crate::output::outln;
 use anyhow::Context;
 use srdh_build::atomic::write_atomic;
 use srdh_build::bench::{run_bench, BenchConfig};
@@ -39,7 +40,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             .with_context(|| format!("cannot write {}", obj.display()))?;
         let toml = dir.join("scene.toml");
         super::write_text(&toml, &demo_scene_toml("demo.obj"))?;
-        println!("wrote {} and {}", obj.display(), toml.display());
+        outln!("wrote {} and {}", obj.display(), toml.display());
         return Ok(());
     }
     super::check_render("--train-res", args.train_res, scene.lights.len())?;
@@ -52,6 +53,6 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         ..BenchConfig::default()
     };
     let report = run_bench(&scene, "demo bedroom", &config, &mut Spinner::new())?;
-    print_report(&report, &TrainedOn::PreRender(args.train_res));
+    print_report(&report, &TrainedOn::PreRender(args.train_res))?;
     Ok(())
 }

@@ -1,5 +1,6 @@
 //! `srdh info`
 
+use crate::output::outln;
 use anyhow::Context;
 use srdh_core::{BvhView, Kernel};
 use std::collections::BTreeMap;
@@ -31,14 +32,14 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         kernels[n.kernel() as usize] += 1;
     }
     let triangles = bvh.triangles().len();
-    println!("blob            {}", args.blob.display());
-    println!(
+    outln!("blob            {}", args.blob.display());
+    outln!(
         "bytes           {} ({})",
         map.len(),
         super::human_bytes(map.len() as u64)
     );
-    println!("triangles       {triangles}");
-    println!(
+    outln!("triangles       {triangles}");
+    outln!(
         "bytes/triangle  {:.1}",
         if triangles == 0 {
             0.0
@@ -46,20 +47,20 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             map.len() as f64 / triangles as f64
         }
     );
-    println!(
+    outln!(
         "nodes           {} ({} inner, {} leaves)",
         nodes.len(),
         nodes.len() - leaves.len(),
         leaves.len()
     );
-    println!("depth           {}", bvh.depth());
-    println!("leaf sizes      (triangles: leaves)");
+    outln!("depth           {}", bvh.depth());
+    outln!("leaf sizes      (triangles: leaves)");
     for (size, count) in &leaf_sizes {
-        println!("  {size:>5}: {count}");
+        outln!("  {size:>5}: {count}");
     }
-    println!("kernels         (inner nodes)");
+    outln!("kernels         (inner nodes)");
     for kernel in Kernel::ALL {
-        println!("  {:>13}: {}", kernel.name(), kernels[kernel as usize]);
+        outln!("  {:>13}: {}", kernel.name(), kernels[kernel as usize]);
     }
     Ok(())
 }

@@ -91,6 +91,32 @@ impl SceneArg {
         }
     }
 
+    /// The files the scene is read from: the `scene.toml` and, when it
+    /// parses, its mesh; each checked to be a regular file (a FIFO would
+    /// block the reader).
+    pub fn files(&self) -> anyhow::Result<Vec<PathBuf>> {
+        let Some(path) = (match (&self.scene, &self.procedural) {
+            (Some(path), None) => Some(path),
+            _ => None,
+        }) else {
+            return Ok(Vec::new());
+        };
+        check_input(path)?;
+        let mut files = vec![path.clone()];
+        let description = std::fs::read_to_string(path)
+            .ok()
+            .and_then(|text| srdh_build::scene::SceneDescription::parse(&text, path).ok());
+        if let Some(description) = description {
+            let mesh = path.parent().unwrap_or(Path::new("")).join(&description.mesh);
+            // A missing mesh is the loader's to report.
+            if mesh.exists() {
+                check_input(&mesh)?;
+            }
+            files.push(mesh);
+        }
+        Ok(files)
+    }
+
     /// The scene file's path, or the procedural spec, for messages.
     pub fn describe(&self) -> String {
         match (&self.scene, &self.procedural) {
@@ -110,16 +136,36 @@ impl SceneArg {
     }
 }
 
-/// Check, before any long computation, that `path` can be an output file:
-/// not a directory, in a directory that exists.
-pub fn check_output(path: &Path) -> anyhow::Result<()> {
+/// Check, before any long computation, that `path` can be an output: a
+/// regular file (or none yet) in a directory that exists, replaced
+/// atomically; a character device or FIFO, written into; a symbolic link to
+/// either, whose target is written. A directory, block device or socket is
+/// refused, as is an output that is the same file as any of `inputs`.
+pub fn check_output(path: &Path, inputs: &[&Path]) -> anyhow::Result<()> {
+    use srdh_build::atomic::{resolve_links, Output};
     if path.as_os_str().is_empty() {
         bail!("the output path is empty");
     }
-    if path.is_dir() {
-        bail!("cannot write {}: it is a directory", path.display());
+    let target = resolve_links(path).with_context(|| format!("cannot write {}", path.display()))?;
+    match Output::of(&target) {
+        Output::Stream => return Ok(()),
+        Output::Other if target.is_dir() => bail!("cannot write {}: it is a directory", path.display()),
+        Output::Other => bail!(
+            "cannot write {}: not a regular file, character device or FIFO",
+            path.display()
+        ),
+        Output::File => {}
     }
-    let dir = match path.parent() {
+    for input in inputs {
+        if same_file(&target, input) {
+            bail!(
+                "the output {} is the input {}: refusing to overwrite an input",
+                path.display(),
+                input.display()
+            );
+        }
+    }
+    let dir = match target.parent() {
         Some(dir) if !dir.as_os_str().is_empty() => dir,
         _ => Path::new("."),
     };
@@ -136,6 +182,40 @@ pub fn check_output(path: &Path) -> anyhow::Result<()> {
             dir.display()
         ),
     }
+}
+
+/// Whether `a` and `b` name one existing file: the same device and inode
+/// (so a hard link or another spelling is caught), or on other systems the
+/// same canonical path.
+fn same_file(a: &Path, b: &Path) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        match (std::fs::metadata(a), std::fs::metadata(b)) {
+            (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+            _ => false,
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+            (Ok(a), Ok(b)) => a == b,
+            _ => false,
+        }
+    }
+}
+
+/// Check, before reading, that `path` is a regular file: opening a FIFO
+/// would block, and reading a directory fails unhelpfully.
+pub fn check_input(path: &Path) -> anyhow::Result<()> {
+    let meta = std::fs::metadata(path).with_context(|| format!("cannot open {}", path.display()))?;
+    if meta.is_dir() {
+        bail!("cannot read {}: it is a directory, not a file", path.display());
+    }
+    if !meta.is_file() {
+        bail!("cannot read {}: not a regular file", path.display());
+    }
+    Ok(())
 }
 
 /// Write `report` as pretty JSON to `path`, whole or not at all.
@@ -172,7 +252,10 @@ impl EvalArgs {
     /// [`BenchConfig::default`].
     pub fn config(&self, lights: usize) -> anyhow::Result<BenchConfig> {
         let test_rays = match &self.test_rays {
-            Some(path) => Some(srdh_build::rayfile::read_rays(path)?),
+            Some(path) => {
+                check_input(path)?;
+                Some(srdh_build::rayfile::read_rays(path)?)
+            }
             None => {
                 check_render("--test-res", self.test_res, lights)?;
                 None
@@ -190,15 +273,7 @@ impl EvalArgs {
 
 /// Map a regular file read-only.
 pub fn map_file(path: &Path) -> anyhow::Result<Mmap> {
-    // Look first: opening a FIFO would block, and mapping a directory fails
-    // with an unhelpful "No such device".
-    let meta = std::fs::metadata(path).with_context(|| format!("cannot open {}", path.display()))?;
-    if meta.is_dir() {
-        bail!("cannot read {}: it is a directory, not a file", path.display());
-    }
-    if !meta.is_file() {
-        bail!("cannot read {}: not a regular file", path.display());
-    }
+    check_input(path)?;
     let file = File::open(path).with_context(|| format!("cannot open {}", path.display()))?;
     // SAFETY: the map is read-only and private to this process; the file must
     // not be truncated while mapped (it is validated right after mapping, and a

@@ -1,6 +1,7 @@
 //! `srdh stability`
 
 use super::bench::Spinner;
+use crate::output::outln;
 use srdh_build::stability::{run_stability, StabilityReport};
 use std::path::PathBuf;
 
@@ -23,7 +24,9 @@ pub struct Args {
     /// Also draw each method's cost per training set, by its training rays, as an SVG here.
     #[arg(long, value_name = "SVG")]
     chart: Option<PathBuf>,
-    /// Also write the report as JSON here.
+    /// Also write the report as JSON here (a file is replaced atomically,
+    /// a symbolic link's target is, a character device or FIFO is written
+    /// into; never an input).
     #[arg(long)]
     json: Option<PathBuf>,
     #[command(flatten)]
@@ -31,8 +34,10 @@ pub struct Args {
 }
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
+    let mut inputs = args.scene.files()?;
+    inputs.extend(args.eval.test_rays.iter().cloned());
     for path in args.json.iter().chain(&args.chart) {
-        super::check_output(path)?;
+        super::check_output(path, &inputs.iter().map(PathBuf::as_path).collect::<Vec<_>>())?;
     }
     let scene = args.scene.load()?;
     let name = args.scene.name();
@@ -41,7 +46,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     }
     let config = args.eval.config(scene.lights.len())?;
     let report = run_stability(&scene, &name, &config, &args.train_res, &mut Spinner::new())?;
-    print_report(&report);
+    print_report(&report)?;
     if let Some(path) = &args.json {
         super::write_json(path, &report)?;
     }
@@ -51,8 +56,8 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn print_report(report: &StabilityReport) {
-    println!(
+fn print_report(report: &StabilityReport) -> anyhow::Result<()> {
+    outln!(
         "{}: {} triangles; {} test rays; cost against {} ({:.2} tests per ray), the cheapest fixed-order SAH baseline",
         report.scene, report.triangles, report.test_rays, report.baseline, report.baseline_cost_per_ray
     );
@@ -64,17 +69,19 @@ fn print_report(report: &StabilityReport) {
         header.push_str(&format!(" {size:>8}"));
         rays.push_str(&format!(" {:>8}", set.train_rays));
     }
-    println!("{header} {:>8} {:>15}", "mean", "spread (points)");
-    println!("{rays}");
+    outln!("{header} {:>8} {:>15}", "mean", "spread (points)");
+    outln!("{rays}");
     for m in &report.methods {
         let mut line = format!("{:<width$}", m.name);
         for v in &m.vs_best_percent {
             line.push_str(&format!(" {v:>+7.1}%"));
         }
-        println!(
+        outln!(
             "{line} {:>+7.1}% {:>15.1}",
-            m.mean_vs_best_percent, m.spread_points
+            m.mean_vs_best_percent,
+            m.spread_points
         );
     }
-    println!("cost = box tests + triangle tests per test ray; negative is better");
+    outln!("cost = box tests + triangle tests per test ray; negative is better");
+    Ok(())
 }

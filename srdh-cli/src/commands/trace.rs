@@ -1,5 +1,6 @@
 //! `srdh trace`
 
+use crate::output::outln;
 use anyhow::Context;
 use srdh_build::eval::{count, time_passes};
 use srdh_build::rayfile::{parse_rays, write_occ};
@@ -13,7 +14,10 @@ pub struct Args {
     blob: PathBuf,
     /// The rays (`*.rays`, mapped).
     rays: PathBuf,
-    /// Write the answers here (`*.occ`: one byte per ray, 1 occluded).
+    /// Write the answers here (`*.occ`: one byte per ray, 1 occluded): a
+    /// file is replaced atomically (a symbolic link's target is), a
+    /// character device or FIFO such as `/dev/null` is written into; never
+    /// the blob or the rays.
     #[arg(short, long)]
     output: Option<PathBuf>,
     /// Threads for the timed passes.
@@ -29,7 +33,7 @@ pub struct Args {
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
     if let Some(path) = &args.output {
-        super::check_output(path)?;
+        super::check_output(path, &[&args.blob, &args.rays])?;
     }
     let blob_map = super::map_file(&args.blob)?;
     let bvh = BvhView::from_bytes(&blob_map)
@@ -53,17 +57,17 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             "mrays_per_s": timing.mrays_per_s(),
             "seconds": timing.median_pass.as_secs_f64(),
         });
-        println!("{out}");
+        outln!("{out}");
     } else {
-        println!("rays            {}", counts.rays);
-        println!(
+        outln!("rays            {}", counts.rays);
+        outln!(
             "occluded        {} ({:.2}%)",
             counts.occluded,
             100.0 * counts.occluded_fraction()
         );
-        println!("nodes/ray       {:.2}", counts.nodes_per_ray());
-        println!("triangles/ray   {:.2}", counts.triangles_per_ray());
-        println!(
+        outln!("nodes/ray       {:.2}", counts.nodes_per_ray());
+        outln!("triangles/ray   {:.2}", counts.triangles_per_ray());
+        outln!(
             "Mrays/s         {:.2} ({} thread{}, median of {} passes, {:.4} s/pass)",
             timing.mrays_per_s(),
             timing.threads,
