@@ -37,6 +37,7 @@ pub use with_embree::run;
 mod with_embree {
     use super::Args;
     use crate::embree::EmbreeScene;
+    use crate::output::outln;
     use anyhow::Context;
     use serde::Serialize;
     use srdh_build::eval::{time_interleaved, time_pass, PassTimes};
@@ -91,7 +92,14 @@ mod with_embree {
 
     pub fn run(args: &Args) -> anyhow::Result<()> {
         if let Some(path) = &args.json {
-            crate::commands::check_output(path)?;
+            crate::commands::check_output(
+                path,
+                &args
+                    .files
+                    .iter()
+                    .map(std::path::PathBuf::as_path)
+                    .collect::<Vec<_>>(),
+            )?;
         }
         // clap asks for at least two files: one or more blobs, then the rays.
         let Some((rays_path, blob_paths)) = args.files.split_last() else {
@@ -159,7 +167,7 @@ mod with_embree {
             embree_build_s,
             tracers,
         };
-        print_report(&report);
+        print_report(&report)?;
         if let Some(path) = &args.json {
             crate::commands::write_json(path, &report)?;
         }
@@ -289,17 +297,19 @@ mod with_embree {
             .unwrap_or_else(|| "unknown".to_owned())
     }
 
-    fn print_report(r: &Report) {
-        println!("cpu             {}", r.cpu);
-        println!(
+    fn print_report(r: &Report) -> anyhow::Result<()> {
+        outln!("cpu             {}", r.cpu);
+        outln!(
             "embree          {} (RTC_BUILD_QUALITY_HIGH, rtcOccluded1, built in {:.2} s)",
-            r.embree, r.embree_build_s
+            r.embree,
+            r.embree_build_s
         );
-        println!("triangles       {}", r.triangles);
-        println!("rays            {}", r.rays);
-        println!(
+        outln!("triangles       {}", r.triangles);
+        outln!("rays            {}", r.rays);
+        outln!(
             "timing          {} thread, {} passes per tracer, interleaved; Mrays/s",
-            r.threads, r.passes
+            r.threads,
+            r.passes
         );
         let width = r
             .tracers
@@ -308,13 +318,19 @@ mod with_embree {
             .max()
             .unwrap_or(0)
             .max(6);
-        println!(
+        outln!(
             "{:<width$}  {:>8}  {:>8}  {:>9}  {:>8}  {:>9}  {:>6}",
-            "tracer", "best", "median", "÷ Embree", "occluded", "t = tmin", "other"
+            "tracer",
+            "best",
+            "median",
+            "÷ Embree",
+            "occluded",
+            "t = tmin",
+            "other"
         );
         for t in &r.tracers {
             let count = |c: Option<u64>| c.map_or_else(|| "-".to_owned(), |c| c.to_string());
-            println!(
+            outln!(
                 "{:<width$}  {:>8.2}  {:>8.2}  {:>9.2}  {:>8}  {:>9}  {:>6}",
                 t.name,
                 t.best_mrays_per_s,
@@ -325,5 +341,6 @@ mod with_embree {
                 count(t.mismatches_other)
             );
         }
+        Ok(())
     }
 }
