@@ -169,6 +169,48 @@ pub fn shadow_rays(scene: &Scene, bvh: &BvhView<'_>, resolution: u32, seed: u64)
     // guess that memory cannot hold is not an (aborting) allocation failure.
     let mut rays = Vec::new();
     let _ = rays.try_reserve(scene.lights.len().saturating_mul((resolution as usize).pow(2)) / 2);
+    each_shadow_ray(scene, bvh, resolution, seed, |_, ray| rays.push(ray));
+    rays
+}
+
+/// The rays of [`shadow_rays`] (the same, in the same order), each with the
+/// row-major index `py·N + px` of the pixel it shades.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PixelRays {
+    /// The image is `resolution`×`resolution`.
+    pub resolution: u32,
+    /// Lights per hit pixel: each pixel's rays are consecutive, one per light.
+    pub lights: usize,
+    /// `pixels[k]` is the pixel of `rays[k]`; pixels whose primary ray
+    /// misses have no rays.
+    pub pixels: Vec<u64>,
+    /// The shadow rays.
+    pub rays: Vec<Ray>,
+}
+
+/// [`shadow_rays`] with each ray's pixel, for pictures of per-pixel cost.
+#[must_use]
+pub fn shadow_rays_with_pixels(scene: &Scene, bvh: &BvhView<'_>, resolution: u32, seed: u64) -> PixelRays {
+    let mut out = PixelRays {
+        resolution,
+        lights: scene.lights.len(),
+        ..PixelRays::default()
+    };
+    each_shadow_ray(scene, bvh, resolution, seed, |pixel, ray| {
+        out.pixels.push(pixel);
+        out.rays.push(ray);
+    });
+    out
+}
+
+/// Hand each shadow ray, in [`shadow_rays`]' order, to `emit` with its pixel.
+fn each_shadow_ray(
+    scene: &Scene,
+    bvh: &BvhView<'_>,
+    resolution: u32,
+    seed: u64,
+    mut emit: impl FnMut(u64, Ray),
+) {
     for (pixel, origin) in shadow_origins(scene, bvh, resolution) {
         // Both fit: pixel < resolution², so each quotient is below resolution.
         let (px, py) = (
@@ -178,10 +220,9 @@ pub fn shadow_rays(scene: &Scene, bvh: &BvhView<'_>, resolution: u32, seed: u64)
         for (index, light) in scene.lights.iter().enumerate() {
             let target = light_point(light, px, py, pixel, index as u64, seed);
             let dir = (target - wide(origin)).as_vec3();
-            rays.push(Ray::new(origin, dir.to_array(), 0.0, SHADOW_TMAX));
+            emit(pixel, Ray::new(origin, dir.to_array(), 0.0, SHADOW_TMAX));
         }
     }
-    rays
 }
 
 /// The row-major indices (`py·N + px`) of the pixels whose primary ray hits,
@@ -393,6 +434,19 @@ mod tests {
         let t = embree_distance(Vec3::ZERO, Vec3::new(0.1, 0.1, 1.0), &tri).unwrap();
         assert_eq!(t, 2.0);
         assert_eq!(embree_distance(Vec3::ZERO, Vec3::X, &tri), None);
+    }
+
+    #[test]
+    fn rays_with_pixels_are_the_shadow_rays_and_their_hit_pixels() {
+        let scene = tiny_scene();
+        let nodes = one_leaf(&scene.triangles);
+        let bvh = BvhView::new(&nodes, &scene.triangles).unwrap();
+        let with = shadow_rays_with_pixels(&scene, &bvh, 20, 5);
+        assert_eq!(with.rays, shadow_rays(&scene, &bvh, 20, 5));
+        let hit = hit_pixels(&scene, &bvh, 20);
+        let expected: Vec<u64> = hit.iter().flat_map(|&p| [p, p]).collect();
+        assert_eq!(with.pixels, expected);
+        assert_eq!((with.resolution, with.lights), (20, 2));
     }
 
     #[test]
