@@ -2,6 +2,7 @@
 //! and compare them.
 
 mod commands;
+mod figure;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -43,6 +44,15 @@ enum Command {
     Rays(commands::rays::Args),
     /// Trace a ray set through a blob: occlusion, cost and throughput.
     Trace(commands::trace::Args),
+    /// Draw a scene's shadows and each blob's per-pixel cost in one PNG.
+    ///
+    /// With the rays `srdh rays --res N` makes, the picture shows, side by
+    /// side: the shadow image (the share of the lights each pixel sees), one
+    /// heatmap per blob of the box + triangle tests its shadow rays cost (one
+    /// colour scale for all), and each later blob minus the first (blue where
+    /// it saved tests, red where it paid more). The heatmaps' numbers are
+    /// exactly `srdh trace`'s counts on those rays, split by pixel.
+    Render(commands::render::Args),
     /// Compare every method on a scene (cost, throughput, bake time).
     Bench(commands::bench::Args),
     /// The trained methods' gain across training sets of several sizes: per
@@ -56,7 +66,7 @@ enum Command {
     Stability(commands::stability::Args),
     /// Describe a blob: nodes, depth, leaf sizes, kernels, bytes.
     Info(commands::info::Args),
-    /// Bake, render and trace the embedded demo scene; needs no files.
+    /// Bake the embedded demo scene each way, show the costs and a picture; needs no files.
     Demo(commands::demo::Args),
 }
 
@@ -69,6 +79,7 @@ fn main() -> ExitCode {
         Command::Bake(args) => commands::bake::run(&args),
         Command::Rays(args) => commands::rays::run(&args),
         Command::Trace(args) => commands::trace::run(&args),
+        Command::Render(args) => commands::render::run(&args),
         Command::Bench(args) => commands::bench::run(&args),
         Command::Stability(args) => commands::stability::run(&args),
         Command::Info(args) => commands::info::run(&args),

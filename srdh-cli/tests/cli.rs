@@ -591,18 +591,36 @@ fn every_method_bakes_and_traces_the_brute_force_answers() {
             "--train-res",
             "8"
         ]);
-        assert!(out.starts_with("baked 15 triangles into "), "{out}");
-        assert!(out.contains("stages: SAH "), "{out}");
+        assert!(
+            out.starts_with(&format!("baked {} into {} (", scene.display(), blob.display())),
+            "{out}"
+        );
+        assert!(out.contains("\n  15 triangles, "), "{out}");
+        assert!(out.contains("\ntook ") && out.contains(", SAH build "), "{out}");
         assert_eq!(out.contains("SRDH build"), method == "srdh", "{out}");
+        assert!(
+            out.contains(&format!("next: srdh info {}", blob.display())),
+            "{out}"
+        );
+        // Words, not the enum's Debug names.
+        for debug in ["Sah", "Ordered", "Srdh"] {
+            assert!(!out.contains(&format!(", {debug})")), "{out}");
+        }
         let bytes = read_blob(&blob).unwrap();
         assert_eq!(BvhView::from_bytes(&bytes).unwrap().triangles().len(), 15);
 
         let info = ok(args!["info", blob]);
-        assert!(info.contains("triangles       15\n"), "{info}");
+        assert!(info.contains("\nscene    15 triangles, within x "), "{info}");
         assert!(
-            info.contains(&format!("bytes           {} ", bytes.len())),
+            info.contains("format version 1, ") && info.contains(&format!("({} bytes, ", bytes.len())),
             "{info}"
         );
+        let guess = if method == "sah" {
+            "one order at every node, as --method sah bakes"
+        } else {
+            "orders chosen per node"
+        };
+        assert!(info.contains(guess), "{info}");
 
         let occ = f.path(&format!("{method}.occ"));
         ok(args!["trace", blob, rays, "-o", occ, "--passes", "2"]);
@@ -674,13 +692,25 @@ fn second_sets_of_tops_bake_the_brute_force_answers_and_say_what_was_shaped() {
         ("--two-level-tops", ["0.9", "0.9 two-level", "1", "1 two-level"]),
     ] {
         let blob = f.path("both.srdh");
-        let out = ok(args!["bake", scene, "-o", blob, flag, "both", "--train-res", "8"]);
-        // `(kept V; tests per training ray: V1 C1, V2 C2, …)`: each top
-        // shaped, in order, with its cost, and the kept one the cheapest.
-        let (kept, costs) = out
-            .split_once("(kept ")
-            .and_then(|(_, rest)| rest.split_once(')'))
-            .and_then(|(inside, _)| inside.split_once("; tests per training ray: "))
+        let out = ok(args![
+            "bake",
+            scene,
+            "-o",
+            blob,
+            flag,
+            "both",
+            "--train-res",
+            "8",
+            "--verbose"
+        ]);
+        // `…per training ray): V1 C1, V2 C2, …; kept V`: each top shaped, in
+        // order, with its cost, and the kept one the cheapest.
+        let (costs, kept) = out
+            .split_once(
+                "tree tops shaped (hit price exponent and estimate: box + triangle tests per training ray): ",
+            )
+            .and_then(|(_, rest)| rest.split_once('\n'))
+            .and_then(|(line, _)| line.rsplit_once("; kept "))
             .unwrap_or_else(|| panic!("{flag}: {out}"));
         let costs = named_costs(costs);
         let names: Vec<&str> = costs.iter().map(|&(name, _)| name).collect();
@@ -712,13 +742,14 @@ fn both_shapings_bake_the_brute_force_answers_and_keep_the_cheaper() {
         "--top-kernels",
         "both",
         "--train-res",
-        "8"
+        "8",
+        "--verbose"
     ]);
-    // `; shaped with K (tests per training ray after the kernel re-choice: all A, lr B)`
-    let (kept, costs) = out
-        .split_once("; shaped with ")
-        .and_then(|(_, rest)| rest.split_once(" (tests per training ray after the kernel re-choice: "))
-        .and_then(|(kept, rest)| Some((kept, rest.split_once(')')?.0)))
+    // `kernel sets shaped with (…after the kernel re-choice): all A, lr B; kept K`
+    let (costs, kept) = out
+        .split_once("kernel sets shaped with (tests per training ray after the kernel re-choice): ")
+        .and_then(|(_, rest)| rest.split_once('\n'))
+        .and_then(|(line, _)| line.rsplit_once("; kept "))
         .unwrap_or_else(|| panic!("{out}"));
     let costs = named_costs(costs);
     assert_eq!(
@@ -744,9 +775,13 @@ fn both_shapings_bake_the_brute_force_answers_and_keep_the_cheaper() {
         "--kernels",
         "lr",
         "--train-res",
-        "8"
+        "8",
+        "--verbose"
     ]);
-    assert!(!out.contains("shaped with"), "{out}");
+    assert!(
+        out.contains("tree tops shaped") && !out.contains("shaped with"),
+        "{out}"
+    );
 }
 
 #[test]
@@ -807,7 +842,7 @@ fn given_training_rays_bake_and_bench_as_their_pre_render_does() {
             rays
         ]);
         assert!(
-            out.contains(&format!("training rays from {} ({count} rays, ", rays.display())),
+            out.contains(&format!("training rays from {}: {count} rays, ", rays.display())),
             "{out}"
         );
         assert_eq!(
@@ -913,13 +948,13 @@ fn a_restructured_tree_that_does_not_pay_falls_back_to_the_ordered_sah_tree() {
     let (fallen_back, ordered, restructured) = (f.path("a.srdh"), f.path("b.srdh"), f.path("c.srdh"));
     let out = bake(&fallen_back, &[]);
     assert!(
-        out.contains("finished trees, tests per training ray: SRDH "),
+        out.contains("box + triangle tests per training ray: ") && out.contains(" in the SRDH tree, "),
         "{out}"
     );
     assert!(out.contains("kept the SAH tree"), "{out}");
     bake(&ordered, &["--method", "ordered"]);
     let out = bake(&restructured, &["--fallback", "none"]);
-    assert!(!out.contains("finished trees"), "{out}");
+    assert!(!out.contains("in the SAH tree with chosen orders"), "{out}");
     let read = |p: &Path| std::fs::read(p).unwrap();
     assert_eq!(read(&fallen_back), read(&ordered));
     assert_ne!(read(&restructured), read(&ordered));
@@ -940,13 +975,124 @@ fn demo_export_writes_a_scene_that_bakes() {
     let blob = f.path("demo.srdh");
     let out = ok(args!["bake", scene, "-o", blob, "--method", "sah"]);
     assert!(
-        out.starts_with(&format!(
-            "baked {} triangles",
+        out.contains(&format!(
+            "\n  {} triangles, ",
             srdh_build::demo::demo_scene().triangles.len()
         )),
         "{out}"
     );
     read_blob(&blob).unwrap();
+}
+
+/// `srdh render`'s numbers are `srdh trace`'s on the rays `srdh rays`
+/// makes: per blob, the exact box and triangle test totals (the heatmap's
+/// pixels summed); the PNG holds every panel.
+#[test]
+fn render_draws_the_counts_that_trace_counts() {
+    let f = Fixture::new();
+    let scene = f.path("scene.toml");
+    let (sah, srdh_blob) = (f.path("sah.srdh"), f.path("srdh.srdh"));
+    ok(args!["bake", scene, "-o", sah, "--method", "sah"]);
+    ok(args!["bake", scene, "-o", srdh_blob, "--train-res", "8"]);
+    let rays = f.path("r.rays");
+    ok(args!["rays", scene, "--res", "20", "--seed", "4", "-o", rays]);
+    let png = f.path("out/cmp.png");
+    std::fs::create_dir(f.path("out")).unwrap();
+    let out = ok(args![
+        "render", scene, sah, srdh_blob, "-o", png, "--res", "20", "--seed", "4"
+    ]);
+    for (label, blob) in [("sah", &sah), ("srdh", &srdh_blob)] {
+        let json = ok(args!["trace", blob, rays, "--json", "--passes", "1"]);
+        let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+        let n = v["rays"].as_u64().unwrap();
+        let nodes = (v["nodes_per_ray"].as_f64().unwrap() * n as f64).round() as u64;
+        let tris = (v["tris_per_ray"].as_f64().unwrap() * n as f64).round() as u64;
+        let line = out
+            .lines()
+            .find(|l| l.starts_with(&format!("{label} ")))
+            .unwrap_or_else(|| panic!("no {label} line in {out}"));
+        assert!(
+            line.contains(&format!("({nodes} box + {tris} triangle tests over {n} rays)")),
+            "{line} against trace: {json}"
+        );
+    }
+    assert!(
+        out.contains(", -") || out.contains(", +"),
+        "no change against sah: {out}"
+    );
+    assert!(out.contains(&format!("wrote {} (", png.display())), "{out}");
+    let bytes = std::fs::read(&png).unwrap();
+    let reader = png::Decoder::new(bytes.as_slice()).read_info().unwrap();
+    let (w, h) = (reader.info().width, reader.info().height);
+    // Four panels of 260 pixels (20 scaled by 13) and their gaps.
+    assert_eq!((w, h), (16 + 4 * (260 + 16), 34 + 44 + 260 + 74));
+
+    // Labels name the panels; their count must match the blobs'.
+    let labelled = f.path("labelled.png");
+    ok(args![
+        "render", scene, sah, srdh_blob, "-o", labelled, "--res", "8", "--label", "A", "--label", "B"
+    ]);
+    fails(
+        args!["render", scene, sah, srdh_blob, "-o", labelled, "--label", "A"],
+        &["1 --label for 2 blobs"],
+    );
+    // A blob of another scene is named, and nothing is written.
+    let city = f.path("city.srdh");
+    ok(args![
+        "bake",
+        "--procedural",
+        "city:200",
+        "-o",
+        city,
+        "--method",
+        "sah"
+    ]);
+    let x = f.path("x.png");
+    fails(
+        args!["render", scene, sah, city, "-o", x, "--res", "8"],
+        &["city.srdh", "another scene"],
+    );
+    fails(args!["render", scene, "-o", x], &["<BLOB>"]);
+    fails(
+        args!["render", scene, sah, "-o", x, "--res", "5000"],
+        &["--res", "5000"],
+    );
+    assert!(!x.exists());
+}
+
+/// `srdh demo` fits one screen, marks the default bake, says where its
+/// picture went and what to run next.
+#[test]
+fn demo_explains_itself_on_one_screen() {
+    let f = Fixture::new();
+    let dir = f.path("pictures");
+    std::fs::create_dir(&dir).unwrap();
+    let out = ok(args!["demo", "--test-res", "32", "--passes", "1", "--out", dir]);
+    assert!(out.lines().count() <= 24, "{} lines:\n{out}", out.lines().count());
+    let picture = dir.join("srdh-demo.png");
+    assert!(out.contains(&format!("wrote {}: ", picture.display())), "{out}");
+    let bytes = std::fs::read(&picture).unwrap();
+    assert!(bytes.starts_with(b"\x89PNG\r\n\x1a\n"));
+    // The table: the lines after its header, up to the blank line.
+    let rows: Vec<&str> = out
+        .lines()
+        .skip_while(|l| !l.trim_start().starts_with("method "))
+        .skip(1)
+        .take_while(|l| !l.is_empty())
+        .collect();
+    assert_eq!(rows.len(), 3, "{out}");
+    for (row, method) in rows.iter().zip(["sah", "ordered", "srdh"]) {
+        assert!(row.starts_with(&format!("  {method} ")), "{out}");
+    }
+    assert!(rows[2].contains("<- ") && !rows[0].contains("<- "), "{out}");
+    assert!(out.contains("tests per ray: box + triangle tests"), "{out}");
+    let next = out
+        .split_once("\nnext:\n")
+        .map(|(_, n)| n)
+        .unwrap_or_else(|| panic!("{out}"));
+    for command in ["srdh bake ", "srdh bench ", "srdh demo --full"] {
+        assert!(next.contains(command), "{out}");
+    }
 }
 
 #[test]
@@ -962,7 +1108,7 @@ fn procedural_bakes_are_the_librarys_trees() {
         "--method",
         "sah"
     ]);
-    assert!(out.starts_with("baked 20000 triangles"), "{out}");
+    assert!(out.contains("\n  20000 triangles, "), "{out}");
     let scene = city(20_000, 5);
     let bvh = build_sah(&scene.triangles, &SahConfig::default()).unwrap();
     assert_eq!(

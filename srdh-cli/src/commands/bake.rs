@@ -285,8 +285,22 @@ pub struct Args {
     /// found fastest for a scene (its `sah-*` rows), e.g. back-to-front.
     #[arg(long, value_enum)]
     sah_kernel: Option<KernelArg>,
+    /// Also print what the SRDH build weighed: each tree top it shaped and
+    /// kernel set it shaped with, and their training costs.
+    #[arg(short, long)]
+    verbose: bool,
     #[command(flatten)]
     build: BuildArgs,
+}
+
+/// Which child a kernel visits first, in words.
+fn first_child(kernel: Kernel) -> &'static str {
+    match kernel {
+        Kernel::LeftFirst => "low (left-first)",
+        Kernel::RightFirst => "high (right-first)",
+        Kernel::FrontToBack => "nearer (front-to-back)",
+        Kernel::BackToFront => "farther (back-to-front)",
+    }
 }
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
@@ -350,26 +364,69 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let bytes = std::fs::metadata(&args.output)
         .with_context(|| format!("cannot read {} back", args.output.display()))?
         .len();
+    let inner = bvh.nodes().iter().filter(|n| !n.is_leaf()).count();
+    let kernel = config.srdh.sah.kernel;
+    let what = match config.method {
+        Method::Sah => format!(
+            "an SAH tree, every node visiting its {} child first",
+            first_child(kernel)
+        ),
+        Method::Ordered => format!(
+            "the SAH tree, each node's child order chosen from {} training shadow rays",
+            times.train_rays
+        ),
+        Method::Srdh => format!(
+            "an SRDH tree: its shape and child orders fitted to {} training shadow rays",
+            times.train_rays
+        ),
+    };
     println!(
-        "baked {} triangles into {} nodes (depth {}, {:?}): {} in {}",
+        "baked {} into {} ({}): {what}",
+        args.scene.describe(),
+        args.output.display(),
+        super::human_bytes(bytes)
+    );
+    println!(
+        "  {} triangles, {} nodes ({inner} inner, {} leaves), at most {} levels deep",
         bvh.triangles().len(),
         bvh.nodes().len(),
-        bvh.depth(),
-        args.method,
-        super::human_bytes(bytes),
-        args.output.display()
+        bvh.nodes().len() - inner,
+        bvh.depth()
     );
-    println!("load {load_s:.3} s, bake {bake_s:.3} s, write {write_s:.3} s");
-    let mut stages = format!("stages: SAH {:.3} s", times.sah_s);
     if config.method != Method::Sah {
-        let training = match &args.train_rays {
+        let source = match &args.train_rays {
             Some(path) => format!("training rays from {}", path.display()),
-            None => format!("training render {:.3} s", times.train_rays_s),
+            None => format!("training rays from a {0}×{0} pre-render", args.train_res),
         };
-        stages.push_str(&format!(
-            ", {training} ({} rays, {} hitting a triangle), all-hits {:.3} s, {} {:.3} s",
-            times.train_rays,
-            times.train_rays_occluded,
+        println!(
+            "  {source}: {} rays, {} of them blocked by a triangle",
+            times.train_rays, times.train_rays_occluded
+        );
+    }
+    let per_ray = 1.0 / times.train_rays.max(1) as f64;
+    if let Some((restructured, sah_tree)) = times.top_kept.as_ref().and_then(|c| c.against_sah_tree) {
+        let kept = if times.top_kept.as_ref().is_some_and(|c| c.kept_sah_tree) {
+            "kept the SAH tree with chosen orders (as --method ordered bakes it): here the cheaper"
+        } else {
+            "kept the SRDH tree"
+        };
+        println!(
+            "  box + triangle tests per training ray: {:.2} in the SRDH tree, {:.2} in the SAH tree with chosen orders; {kept}",
+            restructured * per_ray,
+            sah_tree * per_ray,
+        );
+    }
+    let mut took = format!(
+        "took {:.2} s: load {load_s:.2} s, SAH build {:.2} s",
+        load_s + bake_s + write_s,
+        times.sah_s
+    );
+    if config.method != Method::Sah {
+        if args.train_rays.is_none() {
+            took.push_str(&format!(", training render {:.2} s", times.train_rays_s));
+        }
+        took.push_str(&format!(
+            ", all-hits trace {:.2} s, {} {:.2} s",
             times.all_hits_s,
             if config.method == Method::Ordered {
                 "kernel choice"
@@ -378,39 +435,43 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             },
             times.final_s
         ));
+    }
+    took.push_str(&format!(", write {write_s:.2} s"));
+    println!("{took}");
+    if args.verbose {
         if let Some(choice) = &times.top_kept {
             // Each candidate's training cost, so the margin the choice rested on shows.
-            let per_ray = 1.0 / times.train_rays.max(1) as f64;
-            stages.push_str(&format!(
-                " (kept {}; tests per training ray: {})",
-                choice.kept,
-                per_training_ray(choice.shaped.iter().copied(), per_ray)
-            ));
+            println!(
+                "tree tops shaped (hit price exponent and estimate: box + triangle tests per training ray): {}; kept {}",
+                per_training_ray(choice.shaped.iter().copied(), per_ray),
+                choice.kept
+            );
             if !choice.by_kernel_set.is_empty() {
-                stages.push_str(&format!(
-                    "; shaped with {} (tests per training ray after the kernel re-choice: {})",
-                    choice.shaped_with.name(),
+                println!(
+                    "kernel sets shaped with (tests per training ray after the kernel re-choice): {}; kept {}",
                     per_training_ray(
                         choice.by_kernel_set.iter().map(|&(set, c)| (set.name(), c)),
                         per_ray
-                    )
-                ));
-            }
-            if let Some((restructured, sah_tree)) = choice.against_sah_tree {
-                stages.push_str(&format!(
-                    "; finished trees, tests per training ray: SRDH {:.2}, SAH with kernels {:.2}, kept {}",
-                    restructured * per_ray,
-                    sah_tree * per_ray,
-                    if choice.kept_sah_tree {
-                        "the SAH tree"
-                    } else {
-                        "the SRDH tree"
-                    }
-                ));
+                    ),
+                    choice.shaped_with.name()
+                );
             }
         }
     }
-    println!("{stages}");
+    match args.scene.path() {
+        Some(scene) => println!(
+            "next: srdh info {0}, or see its cost per pixel: srdh render {1} {0} -o {2}.png",
+            args.output.display(),
+            scene.display(),
+            args.output
+                .file_stem()
+                .map_or_else(|| "cost".into(), |s| s.to_string_lossy())
+        ),
+        None => println!(
+            "next: srdh info {0}, or srdh trace {0} RAYS (rays from: srdh rays SCENE -o RAYS)",
+            args.output.display()
+        ),
+    }
     if let Some(path) = &args.train_rays {
         if times.train_rays_occluded == 0 {
             eprintln!(

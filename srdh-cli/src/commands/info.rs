@@ -31,35 +31,81 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         kernels[n.kernel() as usize] += 1;
     }
     let triangles = bvh.triangles().len();
-    println!("blob            {}", args.blob.display());
+    let inner = nodes.len() - leaves.len();
+    // The header's version field (bytes 8..12), which validation has checked.
+    let version = map
+        .get(8..12)
+        .and_then(|b| <[u8; 4]>::try_from(b).ok())
+        .map_or(0, u32::from_le_bytes);
     println!(
-        "bytes           {} ({})",
+        "{}: an srdh blob, format version {version}, {} ({} bytes, {:.1} per triangle)",
+        args.blob.display(),
+        super::human_bytes(map.len() as u64),
         map.len(),
-        super::human_bytes(map.len() as u64)
-    );
-    println!("triangles       {triangles}");
-    println!(
-        "bytes/triangle  {:.1}",
         if triangles == 0 {
             0.0
         } else {
             map.len() as f64 / triangles as f64
         }
     );
+    match nodes.first() {
+        Some(root) => println!(
+            "scene    {triangles} triangles, within x {} to {}, y {} to {}, z {} to {}",
+            root.min[0], root.max[0], root.min[1], root.max[1], root.min[2], root.max[2]
+        ),
+        None => println!("scene    no triangles"),
+    }
     println!(
-        "nodes           {} ({} inner, {} leaves)",
+        "tree     {} nodes ({inner} inner, {} leaves), at most {} levels deep",
         nodes.len(),
-        nodes.len() - leaves.len(),
-        leaves.len()
+        leaves.len(),
+        bvh.depth()
     );
-    println!("depth           {}", bvh.depth());
-    println!("leaf sizes      (triangles: leaves)");
-    for (size, count) in &leaf_sizes {
-        println!("  {size:>5}: {count}");
-    }
-    println!("kernels         (inner nodes)");
-    for kernel in Kernel::ALL {
-        println!("  {:>13}: {}", kernel.name(), kernels[kernel as usize]);
-    }
+    // `14 leaves of 2, 2 of 4`: how many leaves hold each triangle count.
+    let sizes: Vec<String> = leaf_sizes
+        .iter()
+        .enumerate()
+        .map(|(i, (size, count))| match i {
+            0 => format!("{count} leaves of {size}"),
+            _ => format!("{count} of {size}"),
+        })
+        .collect();
+    println!(
+        "leaves   {:.2} triangles on average: {}",
+        if leaves.is_empty() {
+            0.0
+        } else {
+            triangles as f64 / leaves.len() as f64
+        },
+        sizes.join(", ")
+    );
+    let orders: Vec<String> = Kernel::ALL
+        .iter()
+        .filter(|&&k| kernels[k as usize] > 0)
+        .map(|&k| format!("{} {}", k.name(), kernels[k as usize]))
+        .collect();
+    println!(
+        "order    which child an inner node visits first: {}",
+        if orders.is_empty() {
+            "none (a single leaf)".to_owned()
+        } else {
+            orders.join(", ")
+        }
+    );
+    // The blob does not record its method yet; one order everywhere is what
+    // `--method sah` bakes, and the trained methods choose per node.
+    let used = kernels.iter().filter(|&&k| k > 0).count();
+    println!(
+        "method   not recorded in the blob; {}",
+        match used {
+            0 => "a single leaf has no order to choose",
+            1 => "one order at every node, as --method sah bakes",
+            _ => "orders chosen per node, as --method ordered or srdh bake",
+        }
+    );
+    println!(
+        "next: srdh trace {0} RAYS (rays from: srdh rays SCENE -o RAYS), or srdh render SCENE {0} -o cost.png",
+        args.blob.display()
+    );
     Ok(())
 }

@@ -6,6 +6,7 @@ pub mod chart;
 pub mod demo;
 pub mod info;
 pub mod rays;
+pub mod render;
 pub mod stability;
 pub mod trace;
 
@@ -88,6 +89,14 @@ impl SceneArg {
             (_, Some(spec)) => Ok(spec.generate()?),
             (Some(path), None) => Ok(Scene::load(path)?),
             (None, None) => bail!("no scene given"),
+        }
+    }
+
+    /// The scene file's path, unless the scene is generated.
+    pub fn path(&self) -> Option<&Path> {
+        match (&self.scene, &self.procedural) {
+            (Some(path), None) => Some(path),
+            _ => None,
         }
     }
 
