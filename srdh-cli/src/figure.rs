@@ -349,7 +349,12 @@ impl Figure<'_> {
             (
                 heat_span,
                 heat_labels,
-                "box + triangle tests per pixel (its shadow rays summed), one scale for every heatmap",
+                // One heatmap is one panel wide: the short wording fits it.
+                if trees > 1 {
+                    "box + triangle tests per pixel (its shadow rays summed), one scale for every heatmap"
+                } else {
+                    "box + triangle tests per pixel"
+                },
             ),
             (diff_span, diff_labels, "change in tests per pixel"),
         ];
