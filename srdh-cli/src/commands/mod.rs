@@ -7,6 +7,7 @@ pub mod compare;
 pub mod demo;
 pub mod info;
 pub mod rays;
+pub mod render;
 pub mod stability;
 pub mod trace;
 
@@ -116,6 +117,14 @@ impl SceneArg {
             files.push(mesh);
         }
         Ok(files)
+    }
+
+    /// The scene file's path, unless the scene is generated.
+    pub fn path(&self) -> Option<&Path> {
+        match (&self.scene, &self.procedural) {
+            (Some(path), None) => Some(path),
+            _ => None,
+        }
     }
 
     /// The scene file's path, or the procedural spec, for messages.
