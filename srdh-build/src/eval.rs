@@ -82,15 +82,8 @@ fn ratio(a: u64, b: u64) -> f64 {
 /// which [`occluded`] gives).
 #[must_use]
 pub fn count(bvh: &BvhView<'_>, rays: &[Ray]) -> (Counts, Vec<bool>) {
-    let per_ray: Vec<(bool, TraversalStats, WideStats)> = rays
-        .par_iter()
-        .map(|r| {
-            let (binary_hit, stats) = occluded_counted(bvh, r);
-            let (hit, wide) = occluded_counted_wide(bvh, r);
-            debug_assert_eq!(hit, binary_hit, "the binary and wide trees disagree on {r:?}");
-            (hit, stats, wide)
-        })
-        .collect();
+    let per_ray: Vec<(bool, TraversalStats, WideStats)> =
+        rays.par_iter().map(|r| count_ray(bvh, r)).collect();
     let mut counts = Counts {
         rays: rays.len() as u64,
         ..Counts::default()
@@ -105,6 +98,16 @@ pub fn count(bvh: &BvhView<'_>, rays: &[Ray]) -> (Counts, Vec<bool>) {
         })
         .collect();
     (counts, answers)
+}
+
+/// One ray's answer (the wide traversal's, which [`occluded`] gives) with
+/// both traversals' counts.
+#[must_use]
+pub fn count_ray(bvh: &BvhView<'_>, ray: &Ray) -> (bool, TraversalStats, WideStats) {
+    let (binary_hit, stats) = occluded_counted(bvh, ray);
+    let (hit, wide) = occluded_counted_wide(bvh, ray);
+    debug_assert_eq!(hit, binary_hit, "the binary and wide trees disagree on {ray:?}");
+    (hit, stats, wide)
 }
 
 /// Wall-clock throughput of the uncounted traversal.

@@ -2,14 +2,14 @@
 //! shadow rays that reach their light, and for each tree, the box and
 //! triangle tests that the pixel's shadow rays cost in it.
 //!
-//! The per-pixel costs are [`occluded_counted`]'s counts, summed over the
+//! The per-pixel costs are [`srdh_core::occluded_counted`]'s counts, summed over the
 //! pixel's rays, so they add up to exactly what `srdh trace` counts on the
 //! same rays ([`crate::eval::count`]): the picture is the data.
 
-use crate::eval::Counts;
+use crate::eval::{count_ray, Counts};
 use crate::raygen::PixelRays;
 use rayon::prelude::*;
-use srdh_core::{occluded_counted, BvhView, TraversalStats};
+use srdh_core::{BvhView, TraversalStats, WideStats};
 
 /// The largest N of an N×N render: a picture, not a ray set, so a few
 /// thousand pixels a side is plenty, and its per-pixel arrays stay small.
@@ -115,13 +115,13 @@ pub fn render(
             });
         }
     }
-    let trace = |view: &BvhView<'_>| -> Vec<(bool, TraversalStats)> {
-        rays.rays.par_iter().map(|r| occluded_counted(view, r)).collect()
+    let trace = |view: &BvhView<'_>| -> Vec<(bool, TraversalStats, WideStats)> {
+        rays.rays.par_iter().map(|r| count_ray(view, r)).collect()
     };
     let answers = trace(reference);
     let mut reached = vec![0u32; pixels];
     let mut shot = vec![0u32; pixels];
-    for (&pixel, &(hit, _)) in rays.pixels.iter().zip(&answers) {
+    for (&pixel, &(hit, _, _)) in rays.pixels.iter().zip(&answers) {
         shot[pixel as usize] += 1;
         reached[pixel as usize] += u32::from(!hit);
     }
@@ -139,10 +139,11 @@ pub fn render(
             ..Counts::default()
         };
         let mut differing = 0;
-        for ((&pixel, &(hit, stats)), &(want, _)) in rays.pixels.iter().zip(&traced).zip(&answers) {
+        for ((&pixel, &(hit, stats, wide)), &(want, _, _)) in rays.pixels.iter().zip(&traced).zip(&answers) {
             per_pixel[pixel as usize] += stats.nodes + stats.triangles;
             counts.occluded += u64::from(hit);
             counts.stats += stats;
+            counts.wide += wide;
             differing += u64::from(hit != want);
         }
         if differing > 0 {
@@ -243,7 +244,7 @@ mod tests {
                 let sum: u64 = own
                     .iter()
                     .map(|&k| {
-                        let (_, s) = occluded_counted(&view, &rays.rays[k]);
+                        let (_, s) = srdh_core::occluded_counted(&view, &rays.rays[k]);
                         s.nodes + s.triangles
                     })
                     .sum();

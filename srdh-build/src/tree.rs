@@ -115,7 +115,7 @@ pub struct Bvh {
     source_index: Vec<u32>,
     depth: u32,
     /// The binary tree collapsed ([`crate::wide::collapse`]), made again
-    /// whenever kernels change.
+    /// whenever kernels change; empty where the tree has no wide form.
     wide: Vec<WideNode>,
     wide_depth: u32,
 }
@@ -192,8 +192,8 @@ impl Bvh {
     ) -> Result<Bvh, BvhError> {
         // `collapse` takes a valid binary tree: checked first.
         BvhView::new(&nodes, &triangles)?;
-        let wide = crate::wide::collapse(&nodes, &triangles);
-        let view = BvhView::with_wide(&nodes, &triangles, &wide)?;
+        let wide = crate::wide::collapse(&nodes, &triangles).unwrap_or_default();
+        let view = Bvh::checked_view(&nodes, &triangles, &wide)?;
         let (depth, wide_depth) = (view.depth(), view.wide_depth());
         Ok(Bvh {
             nodes,
@@ -205,11 +205,25 @@ impl Bvh {
         })
     }
 
+    /// The view of both trees, checked; of the binary one alone where the
+    /// tree had no wide form ([`crate::wide::collapse`]).
+    fn checked_view<'a>(
+        nodes: &'a [Node],
+        triangles: &'a [Triangle],
+        wide: &'a [WideNode],
+    ) -> Result<BvhView<'a>, TreeError> {
+        if wide.is_empty() {
+            BvhView::new(nodes, triangles)
+        } else {
+            BvhView::with_wide(nodes, triangles, wide)
+        }
+    }
+
     /// Collapse the binary tree again, after its kernels changed: the wide
     /// tree's shape is the same, its order tables follow the kernels.
     fn recollapse(&mut self) {
-        self.wide = crate::wide::collapse(&self.nodes, &self.triangles);
-        debug_assert!(BvhView::with_wide(&self.nodes, &self.triangles, &self.wide).is_ok());
+        self.wide = crate::wide::collapse(&self.nodes, &self.triangles).unwrap_or_default();
+        debug_assert!(Bvh::checked_view(&self.nodes, &self.triangles, &self.wide).is_ok());
     }
 
     /// Flatten a build tree over `input` triangles, permuted by `order`

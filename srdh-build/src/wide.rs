@@ -11,30 +11,35 @@
 //! [`MAX_WIDE_LEAF_TRIANGLES`] triangles becomes a wide node of chunks.
 
 use crate::tree::Aabb;
-use srdh_core::wide::{MAX_WIDE_LEAF_TRIANGLES, WIDTH};
+use srdh_core::wide::{MAX_WIDE_INDEX, MAX_WIDE_LEAF_TRIANGLES, WIDTH};
 use srdh_core::{Node, Triangle, WideNode};
 
 /// The wide tree of the binary tree `nodes` over `triangles` (which must be
 /// a valid pair-preorder tree, as [`srdh_core::BvhView::new`] proves), in
-/// preorder. Empty for an empty tree.
+/// preorder. Empty for an empty tree; `None` for a tree whose triangles or
+/// wide nodes outnumber what a child word indexes ([`MAX_WIDE_INDEX`], far
+/// past what a blob holds), which is then traced through its binary nodes.
 #[must_use]
-pub fn collapse(nodes: &[Node], triangles: &[Triangle]) -> Vec<WideNode> {
+pub fn collapse(nodes: &[Node], triangles: &[Triangle]) -> Option<Vec<WideNode>> {
+    if triangles.len() > MAX_WIDE_INDEX as usize {
+        return None;
+    }
     let mut out = Vec::with_capacity(nodes.len() / 2 + 1);
     let Some(root) = nodes.first() else {
-        return out;
+        return Some(out);
     };
     if root.is_leaf() && root.triangle_count() <= MAX_WIDE_LEAF_TRIANGLES {
         let mut wide = WideNode::EMPTY;
         wide.arity = 1;
         wide.set_slot_box(0, root.min, root.max);
-        (wide.child[0], wide.count[0]) = (root.index, root.triangle_count() as u8);
+        wide.child[0] = WideNode::leaf_word(root.index, root.triangle_count());
         out.push(wide);
     } else if root.is_leaf() {
         emit_chunks(root.index, root.triangle_count(), triangles, &mut out);
     } else {
         emit(nodes, 0, triangles, &mut out);
     }
-    out
+    (out.len() <= MAX_WIDE_INDEX as usize).then_some(out)
 }
 
 /// The fewest wide nodes a tree with `leaves` binary leaves of at most
@@ -103,15 +108,14 @@ fn emit(nodes: &[Node], index: u32, triangles: &[Triangle], out: &mut Vec<WideNo
         let child = &nodes[b as usize];
         out[at].set_slot_box(slot, child.min, child.max);
         if child.is_leaf() && child.triangle_count() <= MAX_WIDE_LEAF_TRIANGLES {
-            out[at].child[slot] = child.index;
-            out[at].count[slot] = child.triangle_count() as u8;
+            out[at].child[slot] = WideNode::leaf_word(child.index, child.triangle_count());
         } else {
             let sub = if child.is_leaf() {
                 emit_chunks(child.index, child.triangle_count(), triangles, out)
             } else {
                 emit(nodes, b, triangles, out)
             };
-            out[at].child[slot] = sub;
+            out[at].child[slot] = WideNode::inner_word(sub);
         }
     }
     at as u32
@@ -161,11 +165,10 @@ fn emit_chunks(first: u32, count: u32, triangles: &[Triangle], out: &mut Vec<Wid
         let slot = part as usize;
         out[at].set_slot_box(slot, bounds.min.to_array(), bounds.max.to_array());
         if size <= MAX_WIDE_LEAF_TRIANGLES {
-            out[at].child[slot] = start;
-            out[at].count[slot] = size as u8;
+            out[at].child[slot] = WideNode::leaf_word(start, size);
         } else {
             let sub = emit_chunks(start, size, triangles, out);
-            out[at].child[slot] = sub;
+            out[at].child[slot] = WideNode::inner_word(sub);
         }
         start += size;
     }
@@ -215,7 +218,7 @@ mod tests {
     #[test]
     fn the_wide_tree_tests_the_binary_trees_triangles_in_its_order() {
         let tris = scatter(3000, 7);
-        for (max_leaf, kernels) in [(8, 0usize), (8, 1), (1, 2), (2000, 3)] {
+        for (max_leaf, kernels) in [(8, 0usize), (8, 1), (1, 2), (200, 3)] {
             let config = SahConfig {
                 max_leaf_size: max_leaf,
                 traversal_cost: if max_leaf > 8 { 1e6 } else { 1.0 },
@@ -226,6 +229,10 @@ mod tests {
             let view = bvh.view();
             assert!(!view.wide_nodes().is_empty());
             let checked = BvhView::with_wide(view.nodes(), view.triangles(), view.wide_nodes()).unwrap();
+            assert_eq!(
+                Some(view.wide_nodes().to_vec()),
+                collapse(view.nodes(), view.triangles())
+            );
             assert_eq!(checked.wide_depth(), view.wide_depth());
             if max_leaf <= MAX_WIDE_LEAF_TRIANGLES {
                 assert!(view.wide_depth() <= view.depth(), "{max_leaf}");

@@ -612,7 +612,8 @@ fn every_method_bakes_and_traces_the_brute_force_answers() {
         let info = ok(args!["info", blob]);
         assert!(info.contains("\nscene    15 triangles, within x "), "{info}");
         assert!(
-            info.contains("format version 1, ") && info.contains(&format!("({} bytes, ", bytes.len())),
+            info.contains(&format!("format version {}, ", srdh_core::blob::FORMAT_VERSION))
+                && info.contains(&format!("({} bytes, ", bytes.len())),
             "{info}"
         );
         let guess = if method == "sah" {

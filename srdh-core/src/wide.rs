@@ -20,9 +20,17 @@ use core::mem::MaybeUninit;
 /// Children per wide node.
 pub const WIDTH: usize = 4;
 
-/// Most triangles one leaf child of a wide node holds (its count is a byte);
-/// the builder splits larger binary leaves into several.
-pub const MAX_WIDE_LEAF_TRIANGLES: u32 = u8::MAX as u32;
+/// Bits of a child word that hold its index; the six above hold a leaf's
+/// triangle count.
+pub const INDEX_BITS: u32 = 26;
+
+/// Largest wide-node or triangle index a child word holds: more than a
+/// blob's 2 GiB payload can reach (59.7 million triangles at most).
+pub const MAX_WIDE_INDEX: u32 = (1 << INDEX_BITS) - 1;
+
+/// Most triangles one leaf child of a wide node holds (six bits of its
+/// child word); the builder splits larger binary leaves into several.
+pub const MAX_WIDE_LEAF_TRIANGLES: u32 = u32::MAX >> INDEX_BITS;
 
 /// One node of the wide array: 128 bytes, `#[repr(C)]`, `Pod`, 64-byte
 /// aligned: two cache lines.
@@ -30,11 +38,16 @@ pub const MAX_WIDE_LEAF_TRIANGLES: u32 = u8::MAX as u32;
 /// | bytes    | field    | meaning |
 /// |----------|----------|---------|
 /// | 0..96    | `bounds` | `bounds[2a]`: the children's lower corners on axis `a`, one lane per slot; `bounds[2a + 1]`: their upper corners |
-/// | 96..112  | `child`  | per slot: an inner child's wide-node index, a leaf child's first triangle, 0 for an empty slot |
-/// | 112..116 | `count`  | per slot: a leaf child's triangle count (1 ..= 255), 0 for an inner child or an empty slot |
-/// | 116..124 | `order`  | per direction octant, the slots in visiting order, see below |
-/// | 124      | `arity`  | children: slots `0..arity` are used (1 ..= 4) |
-/// | 125..128 | `reserved` | zero |
+/// | 96..112  | `child`  | per slot, a child word: see below; 0 for an empty slot |
+/// | 112..120 | `order`  | per direction octant, the slots in visiting order, see below |
+/// | 120      | `arity`  | children: slots `0..arity` are used (1 ..= 4) |
+/// | 121..128 | `reserved` | zero |
+///
+/// A child word holds a leaf's triangle count (1 ..= 63) in its top six
+/// bits and its first triangle in the low [`INDEX_BITS`]; an inner child's
+/// word is its wide-node index, count 0. A leaf of 3 triangles from
+/// triangle 40: `0b000011_00000000000000000000101000`. One word a child
+/// makes each pending traversal entry one `u32`.
 ///
 /// An empty slot (`arity <= slot`) has the box `[+inf, −inf]` on every
 /// axis, which the slab test never accepts, so traversal needs no mask.
@@ -54,16 +67,14 @@ pub const MAX_WIDE_LEAF_TRIANGLES: u32 = u8::MAX as u32;
 pub struct WideNode {
     /// Lower and upper corners per axis, one lane per child slot.
     pub bounds: [[f32; WIDTH]; 6],
-    /// Per slot: inner child's node index, or leaf child's first triangle.
+    /// Per slot: the child word (see the type docs).
     pub child: [u32; WIDTH],
-    /// Per slot: leaf child's triangle count; 0 for an inner child.
-    pub count: [u8; WIDTH],
     /// Per direction octant: the slots in visiting order, two bits each.
     pub order: [u8; 8],
     /// Slots in use.
     pub arity: u8,
     /// Zero.
-    pub reserved: [u8; 3],
+    pub reserved: [u8; 7],
 }
 
 const _: () = assert!(core::mem::size_of::<WideNode>() == 128);
@@ -85,11 +96,40 @@ impl WideNode {
             [f32::NEG_INFINITY; WIDTH],
         ],
         child: [0; WIDTH],
-        count: [0; WIDTH],
         order: [IN_SLOT_ORDER; 8],
         arity: 0,
-        reserved: [0; 3],
+        reserved: [0; 7],
     };
+
+    /// The child word of a leaf over triangles `first .. first + count`
+    /// (`count` in 1 ..= [`MAX_WIDE_LEAF_TRIANGLES`], `first` at most
+    /// [`MAX_WIDE_INDEX`]; other bits are cut off).
+    #[inline]
+    #[must_use]
+    pub const fn leaf_word(first: u32, count: u32) -> u32 {
+        (count << INDEX_BITS) | (first & MAX_WIDE_INDEX)
+    }
+
+    /// The child word of inner node `index` (at most [`MAX_WIDE_INDEX`]).
+    #[inline]
+    #[must_use]
+    pub const fn inner_word(index: u32) -> u32 {
+        index & MAX_WIDE_INDEX
+    }
+
+    /// Slot `slot`'s index: a wide node, or a leaf's first triangle.
+    #[inline]
+    #[must_use]
+    pub const fn slot_index(&self, slot: usize) -> u32 {
+        self.child[slot % WIDTH] & MAX_WIDE_INDEX
+    }
+
+    /// Slot `slot`'s leaf triangle count; 0 for an inner child.
+    #[inline]
+    #[must_use]
+    pub const fn slot_count(&self, slot: usize) -> u32 {
+        self.child[slot % WIDTH] >> INDEX_BITS
+    }
 
     /// The box of slot `slot` as `(min, max)`.
     #[inline]
@@ -127,8 +167,12 @@ impl fmt::Debug for WideNode {
         s.field("arity", &self.arity);
         for slot in 0..usize::from(self.arity.min(WIDTH as u8)) {
             let (min, max) = self.slot_box(slot);
-            let what = if self.count[slot] == 0 { "inner" } else { "leaf" };
-            s.field(what, &(self.child[slot], self.count[slot], min, max));
+            let what = if self.slot_count(slot) == 0 {
+                "inner"
+            } else {
+                "leaf"
+            };
+            s.field(what, &(self.slot_index(slot), self.slot_count(slot), min, max));
         }
         s.field(
             "order",
@@ -188,12 +232,8 @@ impl WideCounter for WideStats {
     }
 }
 
-/// A pending child: `count == 0` an inner node, else a leaf's triangles.
-#[derive(Clone, Copy)]
-struct Entry {
-    child: u32,
-    count: u32,
-}
+/// A pending child: its child word.
+type Entry = u32;
 
 /// Stack slots of the wide traversal. Each visited node leaves at most three
 /// of its children pending beside the one it continues with, and inner
@@ -236,10 +276,9 @@ pub(crate) fn traverse<C: WideCounter>(
                 // SAFETY: `len + 3 < STACK` by the depth bound above, which
                 // `BvhView` proved; `slot < WIDTH`.
                 unsafe {
-                    stack.get_unchecked_mut(len).write(Entry {
-                        child: *node.child.get_unchecked(slot),
-                        count: u32::from(*node.count.get_unchecked(slot)),
-                    });
+                    stack
+                        .get_unchecked_mut(len)
+                        .write(*node.child.get_unchecked(slot));
                 }
                 len += (hits >> slot & 1) as usize;
             }
@@ -252,13 +291,14 @@ pub(crate) fn traverse<C: WideCounter>(
             // SAFETY: entries below `len` were written (each push writes
             // slot `len` before `len` passes it).
             let entry = unsafe { stack.get_unchecked(len).assume_init() };
-            if entry.count == 0 {
-                index = entry.child;
+            let count = entry >> INDEX_BITS;
+            if count == 0 {
+                index = entry;
                 break;
             }
-            let first = entry.child as usize;
+            let first = (entry & MAX_WIDE_INDEX) as usize;
             // SAFETY: `BvhView` proved every leaf range is in bounds.
-            let leaf = unsafe { triangles.get_unchecked(first..first + entry.count as usize) };
+            let leaf = unsafe { triangles.get_unchecked(first..first + count as usize) };
             for triangle in leaf {
                 counter.triangle();
                 if triangle.intersect(ray).is_some() {
@@ -558,7 +598,7 @@ fn inside(min: &[f32; 3], max: &[f32; 3], outer: &([f32; 3], [f32; 3])) -> bool 
 /// A pending child of the validating walk.
 #[derive(Clone, Copy)]
 struct Pending {
-    entry: Entry,
+    entry: u32,
     level: u32,
     parent: u32,
     slot: u8,
@@ -577,7 +617,7 @@ pub(crate) fn validate(wide: &[WideNode], triangles: &[Triangle]) -> Result<u32,
         });
     }
     let root = Pending {
-        entry: Entry { child: 0, count: 0 },
+        entry: 0,
         level: 1,
         parent: u32::MAX,
         slot: 0,
@@ -595,16 +635,17 @@ pub(crate) fn validate(wide: &[WideNode], triangles: &[Triangle]) -> Result<u32,
             parent,
             slot,
         } = stack[len];
-        if entry.count != 0 {
+        let (entry_index, entry_count) = (entry & MAX_WIDE_INDEX, entry >> INDEX_BITS);
+        if entry_count != 0 {
             let node = parent;
-            if entry.child != next_triangle {
+            if entry_index != next_triangle {
                 return Err(WideTreeError::LeafOutOfOrder {
                     node,
-                    found: entry.child,
+                    found: entry_index,
                     expected: next_triangle,
                 });
             }
-            let end = match next_triangle.checked_add(entry.count) {
+            let end = match next_triangle.checked_add(entry_count) {
                 Some(end) if end as usize <= triangles.len() => end,
                 _ => return Err(WideTreeError::LeafOutOfRange { node }),
             };
@@ -619,7 +660,7 @@ pub(crate) fn validate(wide: &[WideNode], triangles: &[Triangle]) -> Result<u32,
             next_triangle = end;
             continue;
         }
-        let index = entry.child;
+        let index = entry_index;
         if index != next_node {
             return Err(WideTreeError::ChildOutOfOrder {
                 node: parent,
@@ -642,7 +683,7 @@ pub(crate) fn validate(wide: &[WideNode], triangles: &[Triangle]) -> Result<u32,
         if !(1..=WIDTH).contains(&arity) {
             return Err(WideTreeError::BadArity { node: index });
         }
-        if node.reserved != [0; 3] {
+        if node.reserved != [0; 7] {
             return Err(WideTreeError::ReservedNotZero { node: index });
         }
         for (octant, &byte) in node.order.iter().enumerate() {
@@ -657,10 +698,7 @@ pub(crate) fn validate(wide: &[WideNode], triangles: &[Triangle]) -> Result<u32,
         for s in 0..WIDTH {
             let (min, max) = node.slot_box(s);
             if s >= arity {
-                let empty = min == [f32::INFINITY; 3]
-                    && max == [f32::NEG_INFINITY; 3]
-                    && node.child[s] == 0
-                    && node.count[s] == 0;
+                let empty = min == [f32::INFINITY; 3] && max == [f32::NEG_INFINITY; 3] && node.child[s] == 0;
                 if !empty {
                     return Err(WideTreeError::SlotNotEmpty {
                         node: index,
@@ -688,10 +726,7 @@ pub(crate) fn validate(wide: &[WideNode], triangles: &[Triangle]) -> Result<u32,
                 return Err(WideTreeError::TooDeep { limit: MAX_DEPTH });
             }
             stack[len] = Pending {
-                entry: Entry {
-                    child: node.child[s],
-                    count: u32::from(node.count[s]),
-                },
+                entry: node.child[s],
                 level: level + 1,
                 parent: index,
                 slot: s as u8,

@@ -434,7 +434,7 @@ fn invalid_wide_trees_inside_valid_archives_are_rejected() {
         wide_error(WideTreeError::BadArity { node: 0 })
     );
     assert_eq!(
-        patched(0, &|n| n.reserved[1] = 1),
+        patched(0, &|n| n.reserved[6] = 1),
         wide_error(WideTreeError::ReservedNotZero { node: 0 })
     );
     assert_eq!(
@@ -443,10 +443,10 @@ fn invalid_wide_trees_inside_valid_archives_are_rejected() {
     );
     // An inner child's slot box shrunk below its children's boxes.
     let (parent, slot) = (0..wide[0].arity as usize)
-        .find(|&s| wide[0].count[s] == 0)
+        .find(|&s| wide[0].slot_count(s) == 0)
         .map(|s| (0, s))
         .expect("an inner child of the root");
-    let child = wide[parent].child[slot];
+    let child = wide[parent].slot_index(slot);
     assert_eq!(
         patched(parent, &|n| n.bounds[1][slot] = n.bounds[0][slot]),
         wide_error(WideTreeError::ChildOutsideParent { node: child })
@@ -463,11 +463,11 @@ fn invalid_wide_trees_inside_valid_archives_are_rejected() {
     let (node, slot) = (0..wide.len())
         .find_map(|n| {
             (0..wide[n].arity as usize)
-                .find(|&s| wide[n].count[s] > 0)
+                .find(|&s| wide[n].slot_count(s) > 0)
                 .map(|s| (n, s))
         })
         .expect("a leaf slot");
-    let first = wide[node].child[slot];
+    let first = wide[node].slot_index(slot);
     assert!(matches!(
         patched(node, &|n| n.bounds[1][slot] = n.bounds[0][slot] - 1.0),
         Err(BlobError::Tree(TreeError::Wide(
