@@ -1,6 +1,7 @@
 //! Measuring a tree on a ray set: deterministic counts from the counted
 //! traversal, wall-clock time from the uncounted one.
 
+use crate::parallel::trace_par;
 use rayon::prelude::*;
 use srdh_core::{
     occluded, occluded_binary, occluded_counted, occluded_counted_wide, BvhView, Ray, TraversalStats,
@@ -271,15 +272,13 @@ fn time_with(
     let pool = (threads > 1)
         .then(|| rayon::ThreadPoolBuilder::new().num_threads(threads).build())
         .transpose()?;
-    let one_pass = || match &pool {
+    let mut answers = vec![false; rays.len()];
+    let mut one_pass = || match &pool {
         None => time_pass(rays, |r| trace(bvh, r)),
         Some(pool) => {
             let start = Instant::now();
-            std::hint::black_box(pool.install(|| {
-                rays.par_chunks(1024)
-                    .map(|chunk| chunk.iter().filter(|r| trace(bvh, r)).count())
-                    .sum::<usize>()
-            }));
+            pool.install(|| trace_par(rays, &mut answers, |ray| trace(bvh, ray)));
+            std::hint::black_box(&answers);
             start.elapsed()
         }
     };
