@@ -9,6 +9,7 @@ use crate::sah::{build_sah, BuildError};
 use crate::scene::Scene;
 use crate::srdh::{build_srdh_reported, Fallback, KernelSet, SrdhConfig, TopChoice, TopKernels};
 use crate::tree::Bvh;
+use crate::wide::WideOrder;
 use srdh_core::{Ray, Triangle};
 use std::time::Instant;
 
@@ -39,6 +40,8 @@ pub struct BakeConfig {
     pub srdh: SrdhConfig,
     /// Rounds of bottom-up kernel re-choice on the finished tree.
     pub kernel_passes: usize,
+    /// Where the wide tree's child orders come from (trained bakes).
+    pub wide_order: WideOrder,
 }
 
 impl Default for BakeConfig {
@@ -50,6 +53,7 @@ impl Default for BakeConfig {
             kernels: KernelSet::All,
             srdh: SrdhConfig::default(),
             kernel_passes: 2,
+            wide_order: WideOrder::default(),
         }
     }
 }
@@ -298,7 +302,7 @@ fn trained_stages(
     times.all_hits_s = start.elapsed().as_secs_f64();
     times.train_rays_occluded = hits.occluded_rays();
     let start = Instant::now();
-    let bvh = match config.method {
+    let mut bvh = match config.method {
         Method::Ordered => ordered(sah, rays, &hits, config),
         _ => {
             let (bvh, choice) = srdh_stage(triangles, sah, rays, &hits, config)?;
@@ -306,6 +310,9 @@ fn trained_stages(
             bvh
         }
     };
+    if config.wide_order == WideOrder::Rays {
+        bvh.choose_wide_orders(rays);
+    }
     times.final_s = start.elapsed().as_secs_f64();
     Ok((bvh, times))
 }

@@ -259,7 +259,8 @@ impl Bvh {
         // kernel bits of inner nodes (every value is valid) and
         // `order_leaves_by_hits` permutes triangles within a leaf (which stay
         // inside its box); both collapse the binary tree again, which gives
-        // a valid wide tree for any valid binary one.
+        // a valid wide tree for any valid binary one; `choose_wide_orders`
+        // replaces order bytes by permutations, which every one is.
         unsafe {
             BvhView::with_wide_unchecked(
                 &self.nodes,
@@ -396,6 +397,17 @@ impl Bvh {
             }
         }
         self.recollapse();
+    }
+
+    /// Re-choose the wide tree's child orders from `rays`
+    /// ([`crate::wide::choose_orders`]); the binary tree, the wide tree's
+    /// shape and the answers stay as they are. A later kernel change
+    /// collapses the tree again, with the orders its kernels give.
+    pub fn choose_wide_orders(&mut self, rays: &[srdh_core::Ray]) {
+        let orders = crate::wide::choose_orders(self.view(), rays);
+        for (node, order) in self.wide.iter_mut().zip(orders) {
+            node.order = order;
+        }
     }
 
     /// The wide nodes, root first.

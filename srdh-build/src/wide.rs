@@ -12,7 +12,7 @@
 
 use crate::tree::Aabb;
 use srdh_core::wide::{MAX_WIDE_INDEX, MAX_WIDE_LEAF_TRIANGLES, WIDTH};
-use srdh_core::{Node, Triangle, WideNode};
+use srdh_core::{occluded_counted_wide_subtree, BvhView, Node, PreparedRay, Ray, Triangle, WideNode};
 
 /// The wide tree of the binary tree `nodes` over `triangles` (which must be
 /// a valid pair-preorder tree, as [`srdh_core::BvhView::new`] proves), in
@@ -175,6 +175,138 @@ fn emit_chunks(first: u32, count: u32, triangles: &[Triangle], out: &mut Vec<Wid
     at as u32
 }
 
+/// Where a wide node's per-octant child orders come from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum WideOrder {
+    /// The order the merged binary nodes' kernels give
+    /// ([`collapse`]): the wide traversal tests the binary traversal's
+    /// triangles in its order.
+    #[default]
+    Kernels,
+    /// Per node and octant, the permutation of its children that costs the
+    /// training rays least ([`choose_orders`]).
+    Rays,
+}
+
+/// The 24 orders of four slots, as order bytes.
+fn permutations() -> Vec<u8> {
+    let mut all = Vec::with_capacity(24);
+    for byte in 0..=u8::MAX {
+        let mut seen = 0u8;
+        for k in 0..WIDTH {
+            seen |= 1 << ((byte >> (2 * k)) & 3);
+        }
+        if seen == 0b1111 {
+            all.push(byte);
+        }
+    }
+    all
+}
+
+/// Re-choose, bottom-up, every wide node's order for each direction octant
+/// from `rays`: the SRDH kernel choice for a node of four children. For
+/// the rays of that octant whose segment touches the node's box, each
+/// child's cost (wide nodes visited plus triangles tested in its subtree,
+/// under the orders already chosen below) and whether it holds a hit are
+/// traced once; the permutation with the least summed cost, each ray
+/// stopping at its first child that holds a hit, replaces the stored one
+/// where it is strictly cheaper. The answers never change.
+///
+/// `view` must carry the wide tree `wide` came from (validated), whose
+/// order bytes are then replaced by the chosen ones.
+pub(crate) fn choose_orders(view: BvhView<'_>, rays: &[Ray]) -> Vec<[u8; 8]> {
+    let wide = view.wide_nodes();
+    let mut orders: Vec<[u8; 8]> = wide.iter().map(|n| n.order).collect();
+    if wide.is_empty() {
+        return orders;
+    }
+    let permutations = permutations();
+    let prepared: Vec<PreparedRay> = rays.iter().map(PreparedRay::new).collect();
+    // Top-down, the rays whose segment touches each node's box (the box its
+    // parent gives it; every traceable ray at the root).
+    let mut reach: Vec<Vec<u32>> = vec![Vec::new(); wide.len()];
+    reach[0] = (0..rays.len() as u32)
+        .filter(|&r| prepared[r as usize].is_traceable())
+        .collect();
+    for n in 0..wide.len() {
+        let node = &wide[n];
+        for slot in 0..usize::from(node.arity) {
+            if node.slot_count(slot) != 0 {
+                continue;
+            }
+            let (min, max) = node.slot_box(slot);
+            let child = node.slot_index(slot) as usize;
+            reach[child] = reach[n]
+                .iter()
+                .copied()
+                .filter(|&r| prepared[r as usize].hits_box(&min, &max))
+                .collect();
+        }
+    }
+    // Children come after their parent: a reverse sweep sees them first.
+    let mut current = wide.to_vec();
+    for n in (0..wide.len()).rev() {
+        // SAFETY: `current` is `view`'s wide tree with order bytes replaced
+        // by permutations, which keeps every invariant `BvhView` proved.
+        let sub = unsafe {
+            BvhView::with_wide_unchecked(
+                view.nodes(),
+                view.triangles(),
+                view.depth(),
+                &current,
+                view.wide_depth(),
+            )
+        };
+        let node = &current[n];
+        // Per ray: its octant, and per slot, if the ray touches it, the
+        // subtree's cost and whether it holds a hit.
+        let per_ray: Vec<(usize, [Option<(u64, bool)>; WIDTH])> = reach[n]
+            .iter()
+            .map(|&r| {
+                let (ray, p) = (&rays[r as usize], &prepared[r as usize]);
+                let mut slots = [None; WIDTH];
+                for (slot, out) in slots.iter_mut().enumerate().take(usize::from(node.arity)) {
+                    let (min, max) = node.slot_box(slot);
+                    if p.hits_box(&min, &max) {
+                        let (hit, stats) =
+                            occluded_counted_wide_subtree(&sub, node.child[slot], ray).unwrap_or_default();
+                        *out = Some((stats.nodes + stats.triangles, hit));
+                    }
+                }
+                ((p.negative_bits() & 0b111) as usize, slots)
+            })
+            .collect();
+        let mut chosen = node.order;
+        for (octant, order) in chosen.iter_mut().enumerate() {
+            let cost_of = |byte: u8| -> u64 {
+                let mut total = 0;
+                for (_, slots) in per_ray.iter().filter(|(o, _)| *o == octant) {
+                    for k in 0..WIDTH {
+                        if let Some((cost, hit)) = slots[usize::from((byte >> (2 * k)) & 3)] {
+                            total += cost;
+                            if hit {
+                                break;
+                            }
+                        }
+                    }
+                }
+                total
+            };
+            let mut best = (cost_of(*order), *order);
+            for &byte in &permutations {
+                let cost = cost_of(byte);
+                if cost < best.0 {
+                    best = (cost, byte);
+                }
+            }
+            *order = best.1;
+        }
+        current[n].order = chosen;
+        orders[n] = chosen;
+    }
+    orders
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -211,6 +343,91 @@ mod tests {
                 )
             })
             .collect()
+    }
+
+    /// Orders chosen from rays keep every answer and the tree valid, and
+    /// cost the rays they were chosen from no more than the kernels' orders
+    /// on these scenes; a training set that always meets one triangle first
+    /// makes the root lead with its slot.
+    #[test]
+    fn orders_chosen_from_rays_keep_the_answers_and_cost_their_rays_less() {
+        let tris = scatter(2000, 3);
+        let mut bvh = build_sah(&tris, &SahConfig::default()).unwrap();
+        bvh.set_kernels(|i, _| Kernel::ALL[i % 4]);
+        let training = rays(600, 5);
+        let cost = |bvh: &crate::tree::Bvh, rays: &[Ray]| -> u64 {
+            rays.iter()
+                .map(|r| {
+                    let (_, s) = occluded_counted_wide(&bvh.view(), r);
+                    s.nodes + s.triangles
+                })
+                .sum()
+        };
+        let before = cost(&bvh, &training);
+        let kernels = bvh.clone();
+        bvh.choose_wide_orders(&training);
+        let view = bvh.view();
+        BvhView::with_wide(view.nodes(), view.triangles(), view.wide_nodes()).unwrap();
+        assert!(
+            cost(&bvh, &training) < before,
+            "{} {before}",
+            cost(&bvh, &training)
+        );
+        for ray in rays(3000, 17) {
+            assert_eq!(occluded_binary(&view, &ray), occluded_counted_wide(&view, &ray).0);
+            assert_eq!(
+                occluded_counted_wide(&kernels.view(), &ray).0,
+                occluded_counted_wide(&view, &ray).0
+            );
+        }
+        // Every ray heads +x into the triangle at the far corner.
+        let target = view
+            .triangles()
+            .iter()
+            .position(|t| t.v[0][0] > 9.0 && t.v[0][1] > 9.0)
+            .unwrap() as u32;
+        let [a, ..] = view.triangles()[target as usize].v;
+        let aimed: Vec<Ray> = (0..50)
+            .map(|i| {
+                let o = [
+                    a[0] - 0.5,
+                    a[1] + 0.01 * (i % 5) as f32,
+                    a[2] + 0.01 * (i / 5) as f32,
+                ];
+                Ray::new(o, [1.0, 0.3, 0.3], 0.0, 2.0)
+            })
+            .filter(|r| occluded_binary(&view, r))
+            .collect();
+        assert!(aimed.len() > 10, "{}", aimed.len());
+        let mut aimed_bvh = kernels.clone();
+        aimed_bvh.choose_wide_orders(&aimed);
+        let root = aimed_bvh.wide_nodes()[0];
+        let first = root.visiting_order(0)[0];
+        let holds = |slot: usize| {
+            let (index, count) = (root.slot_index(slot), root.slot_count(slot));
+            let range = if count > 0 {
+                index..index + count
+            } else {
+                let mut lo = u32::MAX;
+                let mut hi = 0;
+                let mut stack = vec![index];
+                while let Some(n) = stack.pop() {
+                    let node = aimed_bvh.wide_nodes()[n as usize];
+                    for s in 0..usize::from(node.arity) {
+                        if node.slot_count(s) > 0 {
+                            lo = lo.min(node.slot_index(s));
+                            hi = hi.max(node.slot_index(s) + node.slot_count(s));
+                        } else {
+                            stack.push(node.slot_index(s));
+                        }
+                    }
+                }
+                lo..hi
+            };
+            range.contains(&target)
+        };
+        assert!(holds(first), "slot {first} leads, the target is elsewhere");
+        assert!(cost(&aimed_bvh, &aimed) <= cost(&kernels, &aimed));
     }
 
     /// The wide traversal answers as the binary one and tests exactly the

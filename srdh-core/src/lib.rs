@@ -46,7 +46,8 @@ pub use geometry::{PreparedRay, Ray, Triangle};
 pub use node::{Axis, Kernel, Node, MAX_LEAF_TRIANGLES};
 pub use traverse::{
     occluded, occluded_batch, occluded_binary, occluded_brute_force, occluded_counted, occluded_counted_wide,
-    occluded_counted_with_order, occluded_reference, BatchLengthMismatch, TraversalStats,
+    occluded_counted_wide_subtree, occluded_counted_with_order, occluded_reference, BatchLengthMismatch,
+    TraversalStats,
 };
 pub use view::{BvhView, TreeError, MAX_DEPTH, MAX_TRIANGLES};
 pub use wide::{WideNode, WideStats, WideTreeError};

@@ -167,6 +167,34 @@ pub fn occluded_counted_wide(bvh: &BvhView<'_>, ray: &Ray) -> (bool, WideStats) 
     (hit, stats)
 }
 
+/// What [`occluded_counted_wide`] does in the subtree of one wide child:
+/// `child_word` is a [`WideNode::child`](crate::WideNode::child) entry of
+/// `bvh`'s wide tree (an inner child's or a leaf's), whose subtree is
+/// traced as if the ray had reached it; `None` when it is no such entry.
+/// For choosing orders from rays, bottom-up.
+#[must_use]
+pub fn occluded_counted_wide_subtree(
+    bvh: &BvhView<'_>,
+    child_word: u32,
+    ray: &Ray,
+) -> Option<(bool, WideStats)> {
+    let (wide, triangles) = (bvh.wide_nodes(), bvh.triangles());
+    let (index, count) = (child_word & wide::MAX_WIDE_INDEX, child_word >> wide::INDEX_BITS);
+    let in_bounds = if count == 0 {
+        (index as usize) < wide.len()
+    } else {
+        index as usize + count as usize <= triangles.len()
+    };
+    if !in_bounds {
+        return None;
+    }
+    let prepared = PreparedRay::new(ray);
+    let mut stats = WideStats::default();
+    let hit =
+        prepared.is_traceable() && wide::traverse_from(wide, triangles, child_word, &prepared, &mut stats);
+    Some((hit, stats))
+}
+
 /// The binary tree's any-hit traversal, counted: the nodes visited and
 /// triangles tested, the SRDH paper's cost measure. The answer is
 /// [`occluded`]'s.

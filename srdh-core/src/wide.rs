@@ -252,16 +252,32 @@ pub(crate) fn traverse<C: WideCounter>(
     if wide.is_empty() || !ray.is_traceable() {
         return false;
     }
+    traverse_from(wide, triangles, WideNode::inner_word(0), ray, counter)
+}
+
+/// Any hit in the subtree of child word `start` (an inner node's or a
+/// leaf's, valid in `wide`), for a traceable ray.
+#[inline(always)]
+pub(crate) fn traverse_from<C: WideCounter>(
+    wide: &[WideNode],
+    triangles: &[Triangle],
+    start: u32,
+    ray: &PreparedRay,
+    counter: &mut C,
+) -> bool {
     let lanes = WideRay::new(ray);
     let octant = (ray.negative_bits() & 0b111) as usize;
     // Uninitialised: zeroing 1.5 KiB per ray would cost more than a short
     // ray's whole traversal; only entries written are ever read.
     let mut stack = [MaybeUninit::<Entry>::uninit(); STACK];
     let mut len = 0usize;
-    let mut index = 0u32;
+    if start >> INDEX_BITS != 0 {
+        return leaf_hits(triangles, start, ray, counter);
+    }
+    let mut index = start;
     loop {
-        // SAFETY: `index` is 0 (the array is non-empty) or an inner child's
-        // index, which `BvhView` proved is in bounds.
+        // SAFETY: `index` is 0 (the array is non-empty), `start` or an inner
+        // child's index, which `BvhView` proved are in bounds.
         let node = unsafe { wide.get_unchecked(index as usize) };
         counter.node(node.arity);
         let hits = lanes.hit_mask(node);
@@ -291,22 +307,31 @@ pub(crate) fn traverse<C: WideCounter>(
             // SAFETY: entries below `len` were written (each push writes
             // slot `len` before `len` passes it).
             let entry = unsafe { stack.get_unchecked(len).assume_init() };
-            let count = entry >> INDEX_BITS;
-            if count == 0 {
+            if entry >> INDEX_BITS == 0 {
                 index = entry;
                 break;
             }
-            let first = (entry & MAX_WIDE_INDEX) as usize;
-            // SAFETY: `BvhView` proved every leaf range is in bounds.
-            let leaf = unsafe { triangles.get_unchecked(first..first + count as usize) };
-            for triangle in leaf {
-                counter.triangle();
-                if triangle.intersect(ray).is_some() {
-                    return true;
-                }
+            if leaf_hits(triangles, entry, ray, counter) {
+                return true;
             }
         }
     }
+}
+
+/// Whether `ray` hits a triangle of the leaf whose child word is `leaf`
+/// (its range valid in `triangles`), tested in order.
+#[inline(always)]
+fn leaf_hits<C: WideCounter>(triangles: &[Triangle], leaf: u32, ray: &PreparedRay, counter: &mut C) -> bool {
+    let (first, count) = ((leaf & MAX_WIDE_INDEX) as usize, (leaf >> INDEX_BITS) as usize);
+    // SAFETY: `BvhView` proved every leaf range is in bounds.
+    let leaf = unsafe { triangles.get_unchecked(first..first + count) };
+    for triangle in leaf {
+        counter.triangle();
+        if triangle.intersect(ray).is_some() {
+            return true;
+        }
+    }
+    false
 }
 
 /// A ray's constants for the four-lane slab test: each lane tests one child

@@ -13,6 +13,7 @@ use srdh_build::srdh::{
     CostModel, Fallback, HitExponents, KernelAxes, KernelSet, LeafRule, LookAhead, SrdhConfig, TopKernels,
     TwoLevelTops,
 };
+use srdh_build::wide::WideOrder;
 use srdh_core::Kernel;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -288,12 +289,26 @@ pub struct Args {
     /// found fastest for a scene (its `sah-*` rows), e.g. back-to-front.
     #[arg(long, value_enum)]
     sah_kernel: Option<KernelArg>,
+    /// Where each wide node's child orders come from (ordered, srdh):
+    /// `kernels`, the orders the binary tree's kernels give (the wide
+    /// traversal then tests the binary one's triangles in its order), or
+    /// `rays`, per wide node and direction octant the order of its four
+    /// children that costs the training rays least.
+    #[arg(long, value_enum, default_value_t = WideOrderArg::Kernels)]
+    wide_order: WideOrderArg,
     /// Also print what the SRDH build weighed: each tree top it shaped and
     /// kernel set it shaped with, and their training costs.
     #[arg(short, long)]
     verbose: bool,
     #[command(flatten)]
     build: BuildArgs,
+}
+
+/// `--wide-order`.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum WideOrderArg {
+    Kernels,
+    Rays,
 }
 
 /// Which child a kernel visits first, in words.
@@ -345,6 +360,10 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         train_res: args.train_res,
         kernels: args.kernels.into(),
         srdh,
+        wide_order: match args.wide_order {
+            WideOrderArg::Kernels => WideOrder::Kernels,
+            WideOrderArg::Rays => WideOrder::Rays,
+        },
         ..BakeConfig::default()
     };
     // Fail now rather than after the build if even the smallest tree with
