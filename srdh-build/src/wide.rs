@@ -188,6 +188,10 @@ pub enum WideOrder {
     Rays,
 }
 
+/// Per slot of a wide node, for one ray: if the ray touches the slot, its
+/// subtree's cost and whether it holds a hit.
+type SlotCosts = [Option<(u64, bool)>; WIDTH];
+
 /// The 24 orders of four slots, as order bytes.
 fn permutations() -> Vec<u8> {
     let mut all = Vec::with_capacity(24);
@@ -260,7 +264,7 @@ pub(crate) fn choose_orders(view: BvhView<'_>, rays: &[Ray]) -> Vec<[u8; 8]> {
         let node = &current[n];
         // Per ray: its octant, and per slot, if the ray touches it, the
         // subtree's cost and whether it holds a hit.
-        let per_ray: Vec<(usize, [Option<(u64, bool)>; WIDTH])> = reach[n]
+        let per_ray: Vec<(usize, SlotCosts)> = reach[n]
             .iter()
             .map(|&r| {
                 let (ray, p) = (&rays[r as usize], &prepared[r as usize]);
