@@ -437,8 +437,13 @@ pub fn bake(data: &[u8]) {
         kernels: KernelSet::All,
         srdh,
         kernel_passes: usize::from(case.flags >> flags::PASSES_SHIFT & 0b11),
+        wide_order: srdh_build::wide::WideOrder::Kernels,
     };
-    check_tree(&bake::ordered(&sah, train, &hits, &config), &soup, &rays);
+    let mut ordered = bake::ordered(&sah, train, &hits, &config);
+    check_tree(&ordered, &soup, &rays);
+    // The same tree with its wide orders chosen from the training rays.
+    ordered.choose_wide_orders(train);
+    check_tree(&ordered, &soup, &rays);
     let scene = Scene {
         triangles: soup.clone(),
         camera: camera(&rays),
@@ -514,6 +519,7 @@ fn check_tree(bvh: &Bvh, soup: &[Triangle], rays: &[Ray]) {
     let blob = encode_blob(bvh.view()).expect("a built tree encodes");
     let view = BvhView::from_bytes(&blob).expect("a built tree's blob validates");
     assert!(view.nodes() == bvh.nodes() && view.triangles() == bvh.triangles());
+    assert!(view.wide_nodes() == bvh.wide_nodes(), "the blob keeps the wide tree");
     assert_eq!(view.depth(), bvh.depth());
     check_rays(&view, soup, rays);
     for ray in crate::blob::fixed_rays() {
