@@ -40,11 +40,11 @@ enum Command {
     /// output that is the same file as an input is refused.
     ///
     /// Limits: a blob's payload is at most 2 GiB (i32::MAX bytes): 36 bytes
-    /// per triangle, 32 per binary node and 128 per wide node. Trees of
-    /// typical scenes have about one binary node per triangle (leaves of
-    /// about two) and a sixth of a wide node, about 89 bytes per triangle,
-    /// so about 24 million triangles fit; 9 418 788 fit whatever the tree.
-    /// A bake whose smallest possible tree cannot fit is refused before it
+    /// per triangle, 32 per binary node and 128 per wide node. The shared
+    /// scenes' blobs take 92–105 bytes per triangle (about one binary node
+    /// per triangle, leaves of about two, and a quarter of a wide node), so
+    /// about 21 million triangles fit; 9 418 788 fit whatever the tree. A
+    /// bake whose smallest possible tree cannot fit is refused before it
     /// starts, and one whose tree turns out too large before writing.
     Bake(commands::bake::Args),
     /// Generate the shadow rays of an N×N render of a scene (a `*.rays` file).

@@ -519,7 +519,10 @@ fn check_tree(bvh: &Bvh, soup: &[Triangle], rays: &[Ray]) {
     let blob = encode_blob(bvh.view()).expect("a built tree encodes");
     let view = BvhView::from_bytes(&blob).expect("a built tree's blob validates");
     assert!(view.nodes() == bvh.nodes() && view.triangles() == bvh.triangles());
-    assert!(view.wide_nodes() == bvh.wide_nodes(), "the blob keeps the wide tree");
+    assert!(
+        view.wide_nodes() == bvh.wide_nodes(),
+        "the blob keeps the wide tree"
+    );
     assert_eq!(view.depth(), bvh.depth());
     check_rays(&view, soup, rays);
     for ray in crate::blob::fixed_rays() {

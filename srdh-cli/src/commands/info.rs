@@ -67,6 +67,18 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         leaves.len(),
         bvh.depth()
     );
+    let wide = bvh.wide_nodes();
+    let slots: usize = wide.iter().map(|n| usize::from(n.arity)).sum();
+    outln!(
+        "wide     {} 4-wide nodes ({:.2} children on average), at most {} levels deep: what occluded traces",
+        wide.len(),
+        if wide.is_empty() {
+            0.0
+        } else {
+            slots as f64 / wide.len() as f64
+        },
+        bvh.wide_depth()
+    );
     // `14 leaves of 2, 2 of 4`: how many leaves hold each triangle count.
     let sizes: Vec<String> = leaf_sizes
         .iter()
