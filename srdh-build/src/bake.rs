@@ -9,7 +9,7 @@ use crate::sah::{build_sah, BuildError};
 use crate::scene::Scene;
 use crate::srdh::{build_srdh_reported, Fallback, KernelSet, SrdhConfig, TopChoice, TopKernels};
 use crate::tree::Bvh;
-use crate::wide::WideOrder;
+use crate::wide::{WideOpening, WideOrder};
 use srdh_core::{Ray, Triangle};
 use std::time::Instant;
 
@@ -40,6 +40,8 @@ pub struct BakeConfig {
     pub srdh: SrdhConfig,
     /// Rounds of bottom-up kernel re-choice on the finished tree.
     pub kernel_passes: usize,
+    /// Which binary nodes the wide nodes merge (trained bakes).
+    pub wide_opening: WideOpening,
     /// Where the wide tree's child orders come from (trained bakes).
     pub wide_order: WideOrder,
 }
@@ -53,6 +55,7 @@ impl Default for BakeConfig {
             kernels: KernelSet::All,
             srdh: SrdhConfig::default(),
             kernel_passes: 2,
+            wide_opening: WideOpening::default(),
             wide_order: WideOrder::default(),
         }
     }
@@ -310,6 +313,9 @@ fn trained_stages(
             bvh
         }
     };
+    if config.wide_opening == WideOpening::Rays {
+        bvh.collapse_by_visits(rays);
+    }
     if config.wide_order == WideOrder::Rays {
         bvh.choose_wide_orders(rays);
     }

@@ -1,6 +1,7 @@
 //! The builders' common output: a binary tree over a permutation of the input
 //! triangles, flattened into the core's pair-preorder node array.
 
+use crate::wide::Opening;
 use bytemuck::Zeroable;
 use glam::Vec3A;
 use srdh_core::{Axis, BvhView, Kernel, Node, TreeError, Triangle, WideNode};
@@ -118,6 +119,9 @@ pub struct Bvh {
     /// whenever kernels change; empty where the tree has no wide form.
     wide: Vec<WideNode>,
     wide_depth: u32,
+    /// Per binary node, the training rays that visit it, when the wide
+    /// tree opens by them ([`Bvh::collapse_by_visits`]).
+    visits: Option<Vec<u32>>,
 }
 
 /// Why arrays do not make a [`Bvh`].
@@ -192,7 +196,7 @@ impl Bvh {
     ) -> Result<Bvh, BvhError> {
         // `collapse` takes a valid binary tree: checked first.
         BvhView::new(&nodes, &triangles)?;
-        let wide = crate::wide::collapse(&nodes, &triangles).unwrap_or_default();
+        let wide = crate::wide::collapse(&nodes, &triangles, Opening::Area).unwrap_or_default();
         let view = Bvh::checked_view(&nodes, &triangles, &wide)?;
         let (depth, wide_depth) = (view.depth(), view.wide_depth());
         Ok(Bvh {
@@ -202,6 +206,7 @@ impl Bvh {
             depth,
             wide,
             wide_depth,
+            visits: None,
         })
     }
 
@@ -222,8 +227,24 @@ impl Bvh {
     /// Collapse the binary tree again, after its kernels changed: the wide
     /// tree's shape is the same, its order tables follow the kernels.
     fn recollapse(&mut self) {
-        self.wide = crate::wide::collapse(&self.nodes, &self.triangles).unwrap_or_default();
-        debug_assert!(Bvh::checked_view(&self.nodes, &self.triangles, &self.wide).is_ok());
+        let opening = match &self.visits {
+            Some(visits) => Opening::Visits(visits),
+            None => Opening::Area,
+        };
+        self.wide = crate::wide::collapse(&self.nodes, &self.triangles, opening).unwrap_or_default();
+        let view = Bvh::checked_view(&self.nodes, &self.triangles, &self.wide);
+        debug_assert!(view.is_ok());
+        self.wide_depth = view.map_or(0, |v| v.wide_depth());
+    }
+
+    /// Collapse the binary tree again, each wide node opening the children
+    /// that `rays` visit most (in the binary traversal with the stored
+    /// kernels): the frequent paths become the short ones. Later kernel
+    /// changes keep these counts. The answers and the triangle tests stay
+    /// as they are; only the wide nodes change.
+    pub fn collapse_by_visits(&mut self, rays: &[srdh_core::Ray]) {
+        self.visits = Some(crate::wide::visits(&self.view(), rays));
+        self.recollapse();
     }
 
     /// Flatten a build tree over `input` triangles, permuted by `order`

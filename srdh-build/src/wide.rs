@@ -2,25 +2,58 @@
 //!
 //! Each wide node takes the place of a binary inner node and up to two
 //! levels of its descendants: starting from the node's two children, the
-//! inner child with the largest surface area is replaced by its own two
-//! children until there are four (`decisions.md`, "Which binary nodes a wide
-//! node merges"). For each of the eight direction octants, the wide node
-//! stores the order in which the merged nodes' kernels reach its children,
-//! so the wide traversal tests the binary traversal's triangles in the
-//! binary traversal's order. A binary leaf of more than
+//! inner child the most training rays visit (with no rays, the one of
+//! largest surface area: the likeliest to be hit) is replaced by its own
+//! two children until there are four ([`Opening`]). For each of the
+//! eight direction octants, the wide node stores the order in which the
+//! merged nodes' kernels reach its children, so the wide traversal tests the
+//! binary traversal's triangles in the binary traversal's order. A binary leaf of more than
 //! [`MAX_WIDE_LEAF_TRIANGLES`] triangles becomes a wide node of chunks.
 
 use crate::tree::Aabb;
 use srdh_core::wide::{MAX_WIDE_INDEX, MAX_WIDE_LEAF_TRIANGLES, WIDTH};
-use srdh_core::{occluded_counted_wide_subtree, BvhView, Node, PreparedRay, Ray, Triangle, WideNode};
+use srdh_core::{
+    occluded_counted_wide_subtree, occluded_counted_with_order, BvhView, Node, PreparedRay, Ray, Triangle,
+    WideNode,
+};
+
+/// Which inner child a wide node opens first while it has room.
+#[derive(Clone, Copy, Debug)]
+pub enum Opening<'a> {
+    /// The one of largest surface area: the likeliest to be hit by a ray
+    /// through its parent, with no rays to tell.
+    Area,
+    /// The one the most rays visit (`visits[binary node]`), of equals the
+    /// larger: the nodes a training set walks through most become the ones
+    /// a wide visit skips. See [`visits`].
+    Visits(&'a [u32]),
+}
+
+/// How many of `rays` the binary traversal (with the stored kernels) visits
+/// each binary node of `view` with: the weights of [`Opening::Visits`].
+#[must_use]
+pub fn visits(view: &BvhView<'_>, rays: &[Ray]) -> Vec<u32> {
+    let mut visits = vec![0u32; view.nodes().len()];
+    for ray in rays {
+        let negative = PreparedRay::new(ray).negative_bits();
+        let _ = occluded_counted_with_order(view, ray, |index, node| {
+            if let Some(v) = visits.get_mut(index as usize) {
+                *v = v.saturating_add(1);
+            }
+            node.kernel().right_first(negative >> node.axis_bits() & 1 != 0)
+        });
+    }
+    visits
+}
 
 /// The wide tree of the binary tree `nodes` over `triangles` (which must be
 /// a valid pair-preorder tree, as [`srdh_core::BvhView::new`] proves), in
-/// preorder. Empty for an empty tree; `None` for a tree whose triangles or
-/// wide nodes outnumber what a child word indexes ([`MAX_WIDE_INDEX`], far
-/// past what a blob holds), which is then traced through its binary nodes.
+/// preorder, opening children as `opening` says. Empty for an empty tree;
+/// `None` for a tree whose triangles or wide nodes outnumber what a child
+/// word indexes ([`MAX_WIDE_INDEX`], far past what a blob holds), which is
+/// then traced through its binary nodes.
 #[must_use]
-pub fn collapse(nodes: &[Node], triangles: &[Triangle]) -> Option<Vec<WideNode>> {
+pub fn collapse(nodes: &[Node], triangles: &[Triangle], opening: Opening<'_>) -> Option<Vec<WideNode>> {
     if triangles.len() > MAX_WIDE_INDEX as usize {
         return None;
     }
@@ -37,7 +70,15 @@ pub fn collapse(nodes: &[Node], triangles: &[Triangle]) -> Option<Vec<WideNode>>
     } else if root.is_leaf() {
         emit_chunks(root.index, root.triangle_count(), triangles, &mut out);
     } else {
-        emit(nodes, 0, triangles, &mut out);
+        // Visits first, area among equals: a visit count is exact in f64.
+        let priority = |b: u32| -> (f64, f32) {
+            let visits = match opening {
+                Opening::Area => 0.0,
+                Opening::Visits(v) => f64::from(v.get(b as usize).copied().unwrap_or(0)),
+            };
+            (visits, half_area(&nodes[b as usize]))
+        };
+        emit(nodes, 0, triangles, &mut out, &priority);
     }
     (out.len() <= MAX_WIDE_INDEX as usize).then_some(out)
 }
@@ -65,7 +106,13 @@ fn half_area(node: &Node) -> f32 {
 
 /// Write the wide node replacing binary inner node `index`, then its
 /// subtrees in slot order (preorder); returns its wide index.
-fn emit(nodes: &[Node], index: u32, triangles: &[Triangle], out: &mut Vec<WideNode>) -> u32 {
+fn emit(
+    nodes: &[Node],
+    index: u32,
+    triangles: &[Triangle],
+    out: &mut Vec<WideNode>,
+    priority: &dyn Fn(u32) -> (f64, f32),
+) -> u32 {
     let node = &nodes[index as usize];
     let mut slots: Vec<u32> = vec![node.index, node.index + 1];
     // Binary inner nodes merged into this wide node, the root among them.
@@ -76,7 +123,8 @@ fn emit(nodes: &[Node], index: u32, triangles: &[Triangle], out: &mut Vec<WideNo
             .enumerate()
             .filter(|(_, &b)| !nodes[b as usize].is_leaf())
             .max_by(|(_, &a), (_, &b)| {
-                half_area(&nodes[a as usize]).total_cmp(&half_area(&nodes[b as usize]))
+                let ((va, aa), (vb, ab)) = (priority(a), priority(b));
+                va.total_cmp(&vb).then(aa.total_cmp(&ab))
             })
             .map(|(position, _)| position);
         let Some(position) = widest else { break };
@@ -113,7 +161,7 @@ fn emit(nodes: &[Node], index: u32, triangles: &[Triangle], out: &mut Vec<WideNo
             let sub = if child.is_leaf() {
                 emit_chunks(child.index, child.triangle_count(), triangles, out)
             } else {
-                emit(nodes, b, triangles, out)
+                emit(nodes, b, triangles, out, priority)
             };
             out[at].child[slot] = WideNode::inner_word(sub);
         }
@@ -173,6 +221,17 @@ fn emit_chunks(first: u32, count: u32, triangles: &[Triangle], out: &mut Vec<Wid
         start += size;
     }
     at as u32
+}
+
+/// Which binary nodes a trained bake's wide nodes merge.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum WideOpening {
+    /// Open the children of largest surface area ([`Opening::Area`]).
+    Area,
+    /// Open the children the training rays visit most
+    /// ([`Opening::Visits`]).
+    #[default]
+    Rays,
 }
 
 /// Where a wide node's per-octant child orders come from.
@@ -349,6 +408,39 @@ mod tests {
             .collect()
     }
 
+    /// Opening the children the training rays visit most keeps the answers
+    /// and the triangle tests (the binary order), makes a valid tree, and
+    /// walks those rays in fewer wide steps than opening by area here.
+    #[test]
+    fn opening_by_visits_shortens_the_trained_paths_and_keeps_the_answers() {
+        let tris = scatter(3000, 9);
+        let mut bvh = build_sah(&tris, &SahConfig::default()).unwrap();
+        bvh.set_kernels(|i, _| Kernel::ALL[(i * 3) % 4]);
+        let by_area = bvh.clone();
+        let training = rays(800, 21);
+        bvh.collapse_by_visits(&training);
+        let view = bvh.view();
+        let checked = BvhView::with_wide(view.nodes(), view.triangles(), view.wide_nodes()).unwrap();
+        assert_eq!(checked.wide_depth(), view.wide_depth());
+        assert_ne!(view.wide_nodes(), by_area.wide_nodes(), "another shape");
+        let steps = |bvh: &crate::tree::Bvh, rays: &[Ray]| -> u64 {
+            rays.iter()
+                .map(|r| occluded_counted_wide(&bvh.view(), r).1.nodes)
+                .sum()
+        };
+        assert!(steps(&bvh, &training) < steps(&by_area, &training));
+        for ray in rays(3000, 23) {
+            let (hit, wide) = occluded_counted_wide(&view, &ray);
+            let (area_hit, area) = occluded_counted_wide(&by_area.view(), &ray);
+            assert_eq!((hit, wide.triangles), (area_hit, area.triangles), "{ray:?}");
+            assert_eq!(hit, occluded_binary(&view, &ray));
+        }
+        // A kernel change collapses again by the same visits.
+        let mut changed = bvh.clone();
+        changed.set_kernels(|i, _| Kernel::ALL[(i * 3) % 4]);
+        assert_eq!(changed.wide_nodes(), bvh.wide_nodes());
+    }
+
     /// Orders chosen from rays keep every answer and the tree valid, and
     /// cost the rays they were chosen from no more than the kernels' orders
     /// on these scenes; a training set that always meets one triangle first
@@ -452,7 +544,7 @@ mod tests {
             let checked = BvhView::with_wide(view.nodes(), view.triangles(), view.wide_nodes()).unwrap();
             assert_eq!(
                 Some(view.wide_nodes().to_vec()),
-                collapse(view.nodes(), view.triangles())
+                collapse(view.nodes(), view.triangles(), Opening::Area)
             );
             assert_eq!(checked.wide_depth(), view.wide_depth());
             if max_leaf <= MAX_WIDE_LEAF_TRIANGLES {

@@ -437,11 +437,15 @@ pub fn bake(data: &[u8]) {
         kernels: KernelSet::All,
         srdh,
         kernel_passes: usize::from(case.flags >> flags::PASSES_SHIFT & 0b11),
+        wide_opening: srdh_build::wide::WideOpening::Rays,
         wide_order: srdh_build::wide::WideOrder::Kernels,
     };
     let mut ordered = bake::ordered(&sah, train, &hits, &config);
     check_tree(&ordered, &soup, &rays);
-    // The same tree with its wide orders chosen from the training rays.
+    // The same tree collapsed by the training rays' visits, then with its
+    // wide orders chosen from them.
+    ordered.collapse_by_visits(train);
+    check_tree(&ordered, &soup, &rays);
     ordered.choose_wide_orders(train);
     check_tree(&ordered, &soup, &rays);
     let scene = Scene {

@@ -13,7 +13,7 @@ use srdh_build::srdh::{
     CostModel, Fallback, HitExponents, KernelAxes, KernelSet, LeafRule, LookAhead, SrdhConfig, TopKernels,
     TwoLevelTops,
 };
-use srdh_build::wide::WideOrder;
+use srdh_build::wide::{WideOpening, WideOrder};
 use srdh_core::Kernel;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -296,12 +296,25 @@ pub struct Args {
     /// children that costs the training rays least.
     #[arg(long, value_enum, default_value_t = WideOrderArg::Kernels)]
     wide_order: WideOrderArg,
+    /// Which binary nodes each wide node merges (ordered, srdh): `rays`,
+    /// the children the training rays visit most, so their frequent paths
+    /// take the fewest wide steps, or `area`, those of largest surface
+    /// area (what a `--method sah` bake does).
+    #[arg(long, value_enum, default_value_t = WideOpeningArg::Rays)]
+    wide_opening: WideOpeningArg,
     /// Also print what the SRDH build weighed: each tree top it shaped and
     /// kernel set it shaped with, and their training costs.
     #[arg(short, long)]
     verbose: bool,
     #[command(flatten)]
     build: BuildArgs,
+}
+
+/// `--wide-opening`.
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum WideOpeningArg {
+    Area,
+    Rays,
 }
 
 /// `--wide-order`.
@@ -360,6 +373,10 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         train_res: args.train_res,
         kernels: args.kernels.into(),
         srdh,
+        wide_opening: match args.wide_opening {
+            WideOpeningArg::Area => WideOpening::Area,
+            WideOpeningArg::Rays => WideOpening::Rays,
+        },
         wide_order: match args.wide_order {
             WideOrderArg::Kernels => WideOrder::Kernels,
             WideOrderArg::Rays => WideOrder::Rays,
