@@ -17,6 +17,7 @@ pub mod eval;
 pub mod kernels;
 pub mod procedural;
 pub mod rayfile;
+pub mod refit;
 pub mod raygen;
 pub mod render;
 pub mod sah;

@@ -1,0 +1,416 @@
+//! Refit: keep a finished tree, re-choose its kernels and leaf orders from
+//! new rays (a moved camera or light), and keep whichever candidate costs
+//! validation rays least. No tree is rebuilt, so a refit takes milliseconds.
+
+use crate::allhits::AllHits;
+use crate::bake::{ordered, BakeConfig};
+use crate::eval::count;
+use crate::raygen::splitmix64;
+use crate::tree::Bvh;
+use serde::Serialize;
+use srdh_core::{Kernel, Ray, Triangle};
+use std::time::Instant;
+
+/// How a candidate's child orders were made.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Order {
+    /// Kernels and leaf orders re-chosen from the new rays ([`refit_tree`]).
+    Refitted,
+    /// Every inner node under one kernel, on its stored kernel axis (the
+    /// split axis in an SAH blob; in a trained blob, the axis its kernel
+    /// choice took), leaves as the input has them.
+    Fixed(Kernel),
+}
+
+impl Order {
+    /// `refitted`, or the kernel's name (`front-to-back`, …).
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Order::Refitted => "refitted",
+            Order::Fixed(kernel) => kernel.name(),
+        }
+    }
+}
+
+impl Serialize for Order {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
+/// One candidate of [`refit`] and its cost on the validation rays.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct CandidateCost {
+    /// Which input tree (its position in the inputs).
+    pub input: usize,
+    /// How its child orders were made.
+    pub order: Order,
+    /// Box plus triangle tests per validation ray.
+    pub cost_per_ray: f64,
+}
+
+/// What [`refit`] weighed and kept.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RefitReport {
+    /// Rays the kernels were re-chosen from.
+    pub train_rays: usize,
+    /// Rays the candidates were priced on.
+    pub validate_rays: usize,
+    /// Whether the validation rays were split off the new rays
+    /// ([`split_validation`]) rather than given.
+    pub validate_split: bool,
+    /// Per input, in order: refitted, then the four fixed orders.
+    pub candidates: Vec<CandidateCost>,
+    /// The kept candidate's position in `candidates`.
+    pub chosen: usize,
+    /// Per input, whether its refit kept a fixed order because the
+    /// re-choice cost the new rays more ([`refit_tree`]).
+    pub refit_kept_fixed: Vec<Option<&'static str>>,
+    /// Milliseconds of the refits (all-hits traces, leaf orders, kernel
+    /// choices).
+    pub refit_ms: f64,
+    /// Milliseconds of pricing the candidates on the validation rays.
+    pub select_ms: f64,
+}
+
+/// A refit's tree and report.
+#[derive(Clone, Debug)]
+pub struct Refitted {
+    /// The kept candidate.
+    pub bvh: Bvh,
+    /// What was weighed.
+    pub report: RefitReport,
+}
+
+/// Why [`refit`] cannot run.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum RefitError {
+    /// No input tree.
+    #[error("no tree to refit")]
+    NoInput,
+    /// An input has another number of triangles than the first.
+    #[error(
+        "input {index} holds {count} triangles and input 0 holds {first}: refit compares trees of one scene, and these are of different ones"
+    )]
+    TriangleCount {
+        /// The input's position.
+        index: usize,
+        /// Its triangles.
+        count: usize,
+        /// The first input's triangles.
+        first: usize,
+    },
+    /// An input holds other triangles than the first (as sets: each tree
+    /// orders them its own way).
+    #[error(
+        "input {index} holds other triangles than input 0 (the same number, different vertices): refit compares trees of one scene, and these are of different ones"
+    )]
+    TrianglesDiffer {
+        /// The input's position.
+        index: usize,
+    },
+    /// No rays to re-choose from, or none left to validate on.
+    #[error("{0}")]
+    NoRays(String),
+}
+
+/// Split `rays` into rays to refit from and rays to validate on: ray `i`
+/// validates when bit 0 of `splitmix64(i)` is set. About half each, and
+/// unlike every other ray, independent of how many lights each pixel's
+/// consecutive rays go to (with two lights, every other ray is one light).
+#[must_use]
+pub fn split_validation(rays: &[Ray]) -> (Vec<Ray>, Vec<Ray>) {
+    let (mut train, mut validate) = (Vec::new(), Vec::new());
+    for (i, ray) in rays.iter().enumerate() {
+        if splitmix64(i as u64) & 1 == 1 {
+            validate.push(*ray);
+        } else {
+            train.push(*ray);
+        }
+    }
+    (train, validate)
+}
+
+/// `bvh` with every kernel in `kernel` (each node's kernel axis kept).
+#[must_use]
+pub fn with_fixed_order(bvh: &Bvh, kernel: Kernel) -> Bvh {
+    let mut fixed = bvh.clone();
+    fixed.set_kernels(|_, _| kernel);
+    fixed
+}
+
+/// Box plus triangle tests per ray of `rays` through `bvh`.
+#[must_use]
+pub fn cost_per_ray(bvh: &Bvh, rays: &[Ray]) -> f64 {
+    count(&bvh.view(), rays).0.cost_per_ray()
+}
+
+/// `bvh`'s tree with each leaf's triangles in hit order and every kernel
+/// re-chosen from `rays` (what the `ordered` bake does to the SAH tree,
+/// [`ordered`]), with `config`'s kernels and passes.
+///
+/// The re-choice is bottom-up and greedy (each pass weighs a node's rays by
+/// the previous pass's visits; most-hit-first is not the best leaf order for
+/// every ray set), so where `bvh` under a fixed order costs `rays` less,
+/// that order is kept instead, and named: a refit never costs its own rays
+/// more than its input under any fixed order.
+#[must_use]
+pub fn refit_tree(bvh: &Bvh, rays: &[Ray], config: &BakeConfig) -> (Bvh, Option<Kernel>) {
+    let hits = AllHits::trace(bvh, rays);
+    let refitted = ordered(bvh, rays, &hits, config);
+    let mut best = (cost_per_ray(&refitted, rays), None);
+    for kernel in Kernel::ALL {
+        let cost = cost_per_ray(&with_fixed_order(bvh, kernel), rays);
+        if cost < best.0 {
+            best = (cost, Some(kernel));
+        }
+    }
+    match best.1 {
+        None => (refitted, None),
+        Some(kernel) => (with_fixed_order(bvh, kernel), Some(kernel)),
+    }
+}
+
+/// Of `candidates`, the one cheapest on `rays` (the first of equals), with
+/// every candidate's cost per ray.
+#[must_use]
+pub fn cheapest(candidates: &[&Bvh], rays: &[Ray]) -> (usize, Vec<f64>) {
+    let costs: Vec<f64> = candidates.iter().map(|b| cost_per_ray(b, rays)).collect();
+    let mut best = 0;
+    for (i, c) in costs.iter().enumerate() {
+        if *c < costs[best] {
+            best = i;
+        }
+    }
+    (best, costs)
+}
+
+/// The triangles of `bvh` as bits, sorted: equal for two trees of one
+/// triangle set, whatever their leaf orders.
+fn triangle_set(triangles: &[Triangle]) -> Vec<[u32; 9]> {
+    let mut set: Vec<[u32; 9]> = triangles
+        .iter()
+        .map(|t| {
+            let mut bits = [0u32; 9];
+            for (i, v) in t.v.iter().flatten().enumerate() {
+                bits[i] = v.to_bits();
+            }
+            bits
+        })
+        .collect();
+    set.sort_unstable();
+    set
+}
+
+/// Check that every input holds the first input's triangles (as a set).
+///
+/// # Errors
+/// [`RefitError::NoInput`], [`RefitError::TriangleCount`] or
+/// [`RefitError::TrianglesDiffer`] for the first that does not.
+pub fn check_same_triangles(inputs: &[&Bvh]) -> Result<(), RefitError> {
+    let first = inputs.first().ok_or(RefitError::NoInput)?;
+    let mut first_set = None;
+    for (index, bvh) in inputs.iter().enumerate().skip(1) {
+        let (count, first_count) = (bvh.triangles().len(), first.triangles().len());
+        if count != first_count {
+            return Err(RefitError::TriangleCount {
+                index,
+                count,
+                first: first_count,
+            });
+        }
+        let reference = first_set.get_or_insert_with(|| triangle_set(first.triangles()));
+        if triangle_set(bvh.triangles()) != *reference {
+            return Err(RefitError::TrianglesDiffer { index });
+        }
+    }
+    Ok(())
+}
+
+/// Refit each of `inputs` (trees of one scene) on `new` rays and keep the
+/// candidate cheapest on `validate`: each input refitted ([`refit_tree`])
+/// and each input under each of the four fixed orders. Without `validate`,
+/// `new` is split ([`split_validation`]): the refits see one part, the
+/// choice the other.
+///
+/// # Errors
+/// No input, inputs of different triangles, or no rays to refit from or to
+/// validate on.
+pub fn refit(
+    inputs: &[&Bvh],
+    new: &[Ray],
+    validate: Option<&[Ray]>,
+    config: &BakeConfig,
+) -> Result<Refitted, RefitError> {
+    check_same_triangles(inputs)?;
+    let split;
+    let (train, validate, validate_split) = match validate {
+        Some(rays) => (new, rays, false),
+        None => {
+            split = split_validation(new);
+            (&split.0[..], &split.1[..], true)
+        }
+    };
+    if train.is_empty() || validate.is_empty() {
+        return Err(RefitError::NoRays(format!(
+            "{} rays to refit from and {} to validate on: need at least one of each{}",
+            train.len(),
+            validate.len(),
+            if validate_split {
+                " (without validation rays, half of the new rays validate)"
+            } else {
+                ""
+            }
+        )));
+    }
+    let start = Instant::now();
+    let refits: Vec<(Bvh, Option<Kernel>)> = inputs.iter().map(|b| refit_tree(b, train, config)).collect();
+    let refit_ms = start.elapsed().as_secs_f64() * 1e3;
+    let start = Instant::now();
+    let mut candidates = Vec::with_capacity(inputs.len() * 5);
+    let mut best: Option<(usize, f64)> = None;
+    let mut consider = |input: usize, order: Order, bvh: &Bvh| {
+        let cost_per_ray = cost_per_ray(bvh, validate);
+        // The first of equals: a refit before the fixed orders.
+        if best.is_none_or(|(_, c)| cost_per_ray < c) {
+            best = Some((candidates.len(), cost_per_ray));
+        }
+        candidates.push(CandidateCost {
+            input,
+            order,
+            cost_per_ray,
+        });
+    };
+    for (input, (bvh, (refitted, _))) in inputs.iter().zip(&refits).enumerate() {
+        consider(input, Order::Refitted, refitted);
+        for kernel in Kernel::ALL {
+            consider(input, Order::Fixed(kernel), &with_fixed_order(bvh, kernel));
+        }
+    }
+    let chosen = best.map_or(0, |(i, _)| i);
+    let select_ms = start.elapsed().as_secs_f64() * 1e3;
+    let kept = candidates[chosen];
+    let refit_kept_fixed = refits.iter().map(|(_, k)| k.map(Kernel::name)).collect();
+    let bvh = match kept.order {
+        Order::Refitted => refits
+            .into_iter()
+            .nth(kept.input)
+            .map(|(bvh, _)| bvh)
+            .ok_or(RefitError::NoInput)?,
+        Order::Fixed(kernel) => with_fixed_order(inputs[kept.input], kernel),
+    };
+    Ok(Refitted {
+        bvh,
+        report: RefitReport {
+            train_rays: train.len(),
+            validate_rays: validate.len(),
+            validate_split,
+            candidates,
+            chosen,
+            refit_kept_fixed,
+            refit_ms,
+            select_ms,
+        },
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::raygen::shadow_rays;
+    use crate::sah::build_sah;
+    use crate::scene::Scene;
+
+    /// A city, its SAH and SRDH trees, and the 12×12 rays of a camera turned
+    /// away from the one the SRDH tree was trained on.
+    fn moved_city() -> (Scene, Bvh, Bvh, Vec<Ray>) {
+        let scene = crate::procedural::city(4000, 3);
+        let config = BakeConfig {
+            train_res: 8,
+            ..BakeConfig::default()
+        };
+        let sah = build_sah(&scene.triangles, &config.srdh.sah).unwrap();
+        let srdh = crate::bake::bake(&scene, &config).unwrap();
+        let mut moved = scene.clone();
+        let c = &mut moved.camera;
+        // Half-way to the target, looking past it.
+        for a in 0..3 {
+            c.eye[a] += 0.5 * (c.target[a] - c.eye[a]);
+        }
+        c.target[0] += 0.3 * (c.target[0] - c.eye[0]).abs().max(1.0);
+        let rays = shadow_rays(&moved, &sah.view(), 12, 5);
+        (scene, sah, srdh, rays)
+    }
+
+    /// On the rays it was refitted from, a refitted tree never costs more
+    /// than the same tree under any fixed order: exact counts, so `<=`.
+    #[test]
+    fn a_refit_never_costs_its_own_rays_more_than_a_fixed_order() {
+        let (_, sah, srdh, rays) = moved_city();
+        assert!(rays.len() > 100);
+        let config = BakeConfig::default();
+        for tree in [&sah, &srdh] {
+            let (refitted, _) = refit_tree(tree, &rays, &config);
+            let cost = cost_per_ray(&refitted, &rays);
+            for kernel in Kernel::ALL {
+                let fixed = cost_per_ray(&with_fixed_order(tree, kernel), &rays);
+                assert!(cost <= fixed, "{cost} > {fixed} under {kernel}");
+            }
+            // The tree is the input's: same boxes, same leaves.
+            let shape = |b: &Bvh| -> Vec<_> { b.nodes().iter().map(|n| (n.min, n.max, n.is_leaf())).collect() };
+            assert_eq!(shape(&refitted), shape(tree));
+            // And every answer the same.
+            assert_eq!(count(&refitted.view(), &rays).1, count(&tree.view(), &rays).1);
+        }
+    }
+
+    /// The kept candidate is the cheapest on the validation rays, its tree
+    /// the candidate's; the default validation is the hashed half of NEW.
+    #[test]
+    fn refit_keeps_the_candidate_cheapest_on_the_validation_rays() {
+        let (_, sah, srdh, rays) = moved_city();
+        let config = BakeConfig::default();
+        let out = refit(&[&srdh, &sah], &rays, None, &config).unwrap();
+        let r = &out.report;
+        assert!(r.validate_split);
+        let (train, validate) = split_validation(&rays);
+        assert_eq!((r.train_rays, r.validate_rays), (train.len(), validate.len()));
+        assert_eq!(train.len() + validate.len(), rays.len());
+        assert_eq!(r.candidates.len(), 10);
+        let least = r.candidates.iter().map(|c| c.cost_per_ray).fold(f64::MAX, f64::min);
+        assert_eq!(r.candidates[r.chosen].cost_per_ray, least);
+        assert_eq!(cost_per_ray(&out.bvh, &validate), least);
+        // Given validation rays are used as given, and the refit sees all of NEW.
+        let given = refit(&[&sah], &rays, Some(&rays), &config).unwrap();
+        assert!(!given.report.validate_split);
+        assert_eq!(given.report.train_rays, rays.len());
+        // Refitting again repeats exactly.
+        let again = refit(&[&srdh, &sah], &rays, None, &config).unwrap();
+        assert_eq!(again.report.candidates, r.candidates);
+        assert!(again.bvh.nodes() == out.bvh.nodes());
+    }
+
+    #[test]
+    fn inputs_of_other_triangles_or_no_rays_are_refused() {
+        let (scene, sah, srdh, rays) = moved_city();
+        let config = BakeConfig::default();
+        let fewer = build_sah(&scene.triangles[1..], &config.srdh.sah).unwrap();
+        let err = refit(&[&srdh, &fewer], &rays, None, &config).unwrap_err();
+        assert!(matches!(err, RefitError::TriangleCount { index: 1, .. }), "{err}");
+        let mut moved = scene.triangles.clone();
+        moved[7].v[0][1] += 1.0;
+        let other = build_sah(&moved, &config.srdh.sah).unwrap();
+        let err = refit(&[&sah, &other], &rays, None, &config).unwrap_err();
+        assert_eq!(err, RefitError::TrianglesDiffer { index: 1 });
+        assert!(err.to_string().contains("other triangles"), "{err}");
+        assert_eq!(refit(&[], &rays, None, &config).unwrap_err(), RefitError::NoInput);
+        assert!(matches!(
+            refit(&[&sah], &rays[..1], None, &config).unwrap_err(),
+            RefitError::NoRays(_)
+        ));
+        // The same triangles in another tree's order are one scene.
+        assert!(check_same_triangles(&[&sah, &srdh]).is_ok());
+    }
+}
