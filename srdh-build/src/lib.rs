@@ -15,6 +15,7 @@ pub mod compare;
 pub mod demo;
 pub mod eval;
 pub mod kernels;
+pub mod moves;
 pub mod procedural;
 pub mod rayfile;
 pub mod refit;

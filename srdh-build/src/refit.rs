@@ -4,11 +4,11 @@
 
 use crate::allhits::AllHits;
 use crate::bake::{ordered, BakeConfig};
-use crate::eval::count;
 use crate::raygen::splitmix64;
 use crate::tree::Bvh;
+use rayon::prelude::*;
 use serde::Serialize;
-use srdh_core::{Kernel, Ray, Triangle};
+use srdh_core::{occluded_counted, occluded_counted_with_order, Axis, Kernel, Ray, TraversalStats, Triangle};
 use std::time::Instant;
 
 /// How a candidate's child orders were made.
@@ -141,10 +141,41 @@ pub fn with_fixed_order(bvh: &Bvh, kernel: Kernel) -> Bvh {
     fixed
 }
 
-/// Box plus triangle tests per ray of `rays` through `bvh`.
+/// Box plus triangle tests per ray of `rays` through `bvh`'s binary tree
+/// under its own kernels (the cost the SRDH evaluation compares, as
+/// [`count`](crate::eval::count) gives it, without tracing the wide tree).
 #[must_use]
 pub fn cost_per_ray(bvh: &Bvh, rays: &[Ray]) -> f64 {
-    count(&bvh.view(), rays).0.cost_per_ray()
+    priced(rays, |ray| occluded_counted(&bvh.view(), ray).1)
+}
+
+/// [`cost_per_ray`] of `bvh` with every kernel in `kernel` (each node's
+/// kernel axis kept, as [`with_fixed_order`]), without copying the tree.
+#[must_use]
+pub fn fixed_cost_per_ray(bvh: &Bvh, kernel: Kernel, rays: &[Ray]) -> f64 {
+    priced(rays, |ray| {
+        let negative = ray.dir.map(f32::is_sign_negative);
+        occluded_counted_with_order(&bvh.view(), ray, |_, node| {
+            kernel.right_first(negative[node.axis().map_or(0, Axis::index)])
+        })
+        .1
+    })
+}
+
+/// Tests per ray of `rays`, each ray's tests from `trace` (0 for no rays).
+fn priced(rays: &[Ray], trace: impl Fn(&Ray) -> TraversalStats + Sync) -> f64 {
+    let tests: u64 = rays
+        .par_iter()
+        .map(|r| {
+            let s = trace(r);
+            s.nodes + s.triangles
+        })
+        .sum();
+    if rays.is_empty() {
+        0.0
+    } else {
+        tests as f64 / rays.len() as f64
+    }
 }
 
 /// `bvh`'s tree with each leaf's triangles in hit order and every kernel
@@ -162,7 +193,7 @@ pub fn refit_tree(bvh: &Bvh, rays: &[Ray], config: &BakeConfig) -> (Bvh, Option<
     let refitted = ordered(bvh, rays, &hits, config);
     let mut best = (cost_per_ray(&refitted, rays), None);
     for kernel in Kernel::ALL {
-        let cost = cost_per_ray(&with_fixed_order(bvh, kernel), rays);
+        let cost = fixed_cost_per_ray(bvh, kernel, rays);
         if cost < best.0 {
             best = (cost, Some(kernel));
         }
@@ -271,8 +302,7 @@ pub fn refit(
     let start = Instant::now();
     let mut candidates = Vec::with_capacity(inputs.len() * 5);
     let mut best: Option<(usize, f64)> = None;
-    let mut consider = |input: usize, order: Order, bvh: &Bvh| {
-        let cost_per_ray = cost_per_ray(bvh, validate);
+    let mut consider = |input: usize, order: Order, cost_per_ray: f64| {
         // The first of equals: a refit before the fixed orders.
         if best.is_none_or(|(_, c)| cost_per_ray < c) {
             best = Some((candidates.len(), cost_per_ray));
@@ -284,9 +314,9 @@ pub fn refit(
         });
     };
     for (input, (bvh, (refitted, _))) in inputs.iter().zip(&refits).enumerate() {
-        consider(input, Order::Refitted, refitted);
+        consider(input, Order::Refitted, cost_per_ray(refitted, validate));
         for kernel in Kernel::ALL {
-            consider(input, Order::Fixed(kernel), &with_fixed_order(bvh, kernel));
+            consider(input, Order::Fixed(kernel), fixed_cost_per_ray(bvh, kernel, validate));
         }
     }
     let chosen = best.map_or(0, |(i, _)| i);
@@ -320,6 +350,7 @@ pub fn refit(
 mod tests {
     use super::*;
     use crate::raygen::shadow_rays;
+    use crate::eval::count;
     use crate::sah::build_sah;
     use crate::scene::Scene;
 
@@ -354,8 +385,10 @@ mod tests {
         for tree in [&sah, &srdh] {
             let (refitted, _) = refit_tree(tree, &rays, &config);
             let cost = cost_per_ray(&refitted, &rays);
+            assert_eq!(cost, count(&refitted.view(), &rays).0.cost_per_ray());
             for kernel in Kernel::ALL {
-                let fixed = cost_per_ray(&with_fixed_order(tree, kernel), &rays);
+                let fixed = count(&with_fixed_order(tree, kernel).view(), &rays).0.cost_per_ray();
+                assert_eq!(fixed_cost_per_ray(tree, kernel, &rays), fixed, "{kernel}");
                 assert!(cost <= fixed, "{cost} > {fixed} under {kernel}");
             }
             // The tree is the input's: same boxes, same leaves.

@@ -88,6 +88,18 @@ enum Command {
     /// libembree-dev`, then `cargo build --release -p srdh-cli --features
     /// embree`); other builds say so.
     Compare(commands::compare::Args),
+    /// Re-choose baked trees' kernels and leaf orders from new rays (a moved
+    /// camera or light) and keep the cheapest candidate, in milliseconds.
+    ///
+    /// `srdh refit S.srdh S.sah.srdh --rays moved.rays -o S.moved.srdh`.
+    /// Each input keeps its tree; the candidates are each input refitted
+    /// (each leaf's most-hit triangles first and every node's kernel chosen
+    /// from the new rays, as `bake --method ordered` chooses them for the
+    /// SAH tree) and each input under each of the four fixed orders. The one
+    /// cheapest on the validation rays is written. The inputs must hold the
+    /// same triangles (in any order). Costs are exact counts, so a run
+    /// repeats.
+    Refit(commands::refit::Args),
     /// Describe a blob: nodes, depth, leaf sizes, kernels, bytes.
     Info(commands::info::Args),
     /// Bake the embedded demo scene each way, show the costs and a picture; needs no files.
@@ -107,6 +119,7 @@ fn main() -> ExitCode {
         Command::Bench(args) => commands::bench::run(&args),
         Command::Stability(args) => commands::stability::run(&args),
         Command::Compare(args) => commands::compare::run(&args),
+        Command::Refit(args) => commands::refit::run(&args),
         Command::Info(args) => commands::info::run(&args),
         Command::Demo(args) => commands::demo::run(&args),
     };

@@ -7,6 +7,7 @@ pub mod compare;
 pub mod demo;
 pub mod info;
 pub mod rays;
+pub mod refit;
 pub mod render;
 pub mod stability;
 pub mod trace;

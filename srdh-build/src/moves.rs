@@ -1,0 +1,470 @@
+//! Stability when the setup moves: a blob is trained on one camera and one
+//! set of lights, and then the camera walks or turns and lights move. Each
+//! case of [`cases`] changes the scene's own setup; each method's cost on a
+//! render of the changed setup is compared with the best fixed SAH order on
+//! the same rays.
+
+use crate::allhits::AllHits;
+use crate::bake::{ordered, srdh_stage, BakeConfig};
+use crate::bench::Progress;
+use crate::raygen::{shadow_rays, shadow_rays_with_pixels};
+use crate::refit::{cheapest, cost_per_ray, fixed_cost_per_ray, refit_tree, with_fixed_order};
+use crate::sah::{build_sah, BuildError};
+use crate::scene::{Light, Scene};
+use crate::tree::Bvh;
+use glam::DVec3;
+use serde::Serialize;
+use srdh_core::{Kernel, Ray};
+use std::time::Instant;
+
+/// The methods of a moves report, in order.
+pub const METHODS: [&str; 5] = ["sah-best", "ordered", "srdh", "refit", "select"];
+
+/// What to run.
+#[derive(Clone, Debug)]
+pub struct MovesConfig {
+    /// Resolution of the test render of each changed setup.
+    pub test_res: u32,
+    /// Seed of the test render.
+    pub test_seed: u64,
+    /// Resolution of the pre-render `refit` and `select` re-choose kernels
+    /// from (and of the grid `select` chooses on).
+    pub refit_res: u32,
+    /// The bakes of the original setup (`train_res`, seeds, kernels, build).
+    pub bake: BakeConfig,
+}
+
+impl Default for MovesConfig {
+    fn default() -> Self {
+        MovesConfig {
+            test_res: 64,
+            test_seed: 0,
+            refit_res: 16,
+            bake: BakeConfig::default(),
+        }
+    }
+}
+
+/// One changed setup.
+#[derive(Clone, Debug)]
+pub struct Case {
+    /// What changed, e.g. `turn 90°`.
+    pub name: String,
+    /// The scene with its camera or lights changed.
+    pub scene: Scene,
+    /// For the training-set cases, the resolution the original setup's bakes
+    /// train at instead of the configured one (the setup is unchanged).
+    pub train_res: Option<u32>,
+}
+
+/// The best fixed SAH order of a case.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct BestFixed {
+    /// `sah-left`, `sah-right`, `sah-ftb` or `sah-btf`.
+    pub name: String,
+    /// Its box plus triangle tests per test ray.
+    pub cost_per_ray: f64,
+}
+
+/// One method on one case.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct MethodCost {
+    /// One of [`METHODS`].
+    pub name: String,
+    /// Box plus triangle tests per test ray.
+    pub cost_per_ray: f64,
+    /// `cost_per_ray` over the best fixed SAH order's (1: as good; 1 too
+    /// for a setup that makes no test rays, where every cost is 0).
+    pub ratio: f64,
+}
+
+/// One case's results.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct CaseReport {
+    /// The case's name.
+    pub case: String,
+    /// Test rays of the changed setup.
+    pub test_rays: usize,
+    /// The cheapest of the SAH tree under the four fixed orders.
+    pub best_fixed: BestFixed,
+    /// [`METHODS`], in that order.
+    pub methods: Vec<MethodCost>,
+    /// What `select` kept: `srdh refit`, `sah refit` or a fixed order.
+    pub selected: String,
+    /// Milliseconds `select` took on one run, its two pre-renders included
+    /// (not repeatable, unlike the costs).
+    #[serde(skip)]
+    pub select_ms: f64,
+}
+
+/// The whole suite.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct MovesReport {
+    /// Scene name.
+    pub scene: String,
+    /// Triangles in the scene.
+    pub triangles: usize,
+    /// Every case, in [`cases`]' order.
+    pub cases: Vec<CaseReport>,
+}
+
+/// The fixed orders of the SAH baseline, with their report names.
+const FIXED: [(&str, Kernel); 4] = [
+    ("sah-left", Kernel::LeftFirst),
+    ("sah-right", Kernel::RightFirst),
+    ("sah-ftb", Kernel::FrontToBack),
+    ("sah-btf", Kernel::BackToFront),
+];
+
+/// The centre of the scene's bounding box (the origin for no triangles).
+fn bounds_center(scene: &Scene) -> DVec3 {
+    let mut min = DVec3::splat(f64::INFINITY);
+    let mut max = DVec3::splat(f64::NEG_INFINITY);
+    for v in scene.triangles.iter().flat_map(|t| t.v.iter()) {
+        let p = DVec3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2]));
+        min = min.min(p);
+        max = max.max(p);
+    }
+    if scene.triangles.is_empty() {
+        DVec3::ZERO
+    } else {
+        (min + max) * 0.5
+    }
+}
+
+/// A light's centre: its position, or a quad's middle.
+fn light_center(light: &Light) -> DVec3 {
+    match *light {
+        Light::Point { position } => DVec3::from_array(position),
+        Light::Quad {
+            corner,
+            edge_u,
+            edge_v,
+        } => DVec3::from_array(corner) + (DVec3::from_array(edge_u) + DVec3::from_array(edge_v)) * 0.5,
+    }
+}
+
+/// `light` moved by `by`.
+fn moved_light(light: &Light, by: DVec3) -> Light {
+    match *light {
+        Light::Point { position } => Light::Point {
+            position: (DVec3::from_array(position) + by).to_array(),
+        },
+        Light::Quad {
+            corner,
+            edge_u,
+            edge_v,
+        } => Light::Quad {
+            corner: (DVec3::from_array(corner) + by).to_array(),
+            edge_u,
+            edge_v,
+        },
+    }
+}
+
+/// The changed setups, derived from `scene` itself:
+/// - `unchanged`;
+/// - the camera walked 5%, 20% and 50% of the way to its target;
+/// - turned 30°, 90° and 180° about its up axis (at the eye);
+/// - raised along its up axis by a quarter of its distance to the target,
+///   still looking at it;
+/// - each light moved by 5% and 20% of the scene's diagonal towards the
+///   centre of the scene's bounds (so a light inside a building stays in);
+/// - the first light removed (when there are several);
+/// - a point light added half-way between the eye and the first light's
+///   centre (both in free space in an interior), which training never saw;
+/// - the original setup with training sets of 1×1, 2×2 and 4×4.
+#[must_use]
+pub fn cases(scene: &Scene) -> Vec<Case> {
+    let case = |name: String, scene: Scene| Case {
+        name,
+        scene,
+        train_res: None,
+    };
+    let mut out = vec![case("unchanged".to_owned(), scene.clone())];
+    let camera = scene.camera;
+    let eye = DVec3::from_array(camera.eye);
+    let view = DVec3::from_array(camera.target) - eye;
+    for percent in [5, 20, 50] {
+        let mut s = scene.clone();
+        s.camera.eye = (eye + view * (f64::from(percent) / 100.0)).to_array();
+        out.push(case(format!("walk {percent}%"), s));
+    }
+    let up = DVec3::from_array(camera.up).normalize_or_zero();
+    for degrees in [30, 90, 180] {
+        let (sin, cos) = f64::from(degrees).to_radians().sin_cos();
+        // Rodrigues' rotation of the view direction about the up axis.
+        let turned = view * cos + up.cross(view) * sin + up * up.dot(view) * (1.0 - cos);
+        let mut s = scene.clone();
+        s.camera.target = (eye + turned).to_array();
+        out.push(case(format!("turn {degrees}°"), s));
+    }
+    let mut raised = scene.clone();
+    raised.camera.eye = (eye + up * (0.25 * view.length())).to_array();
+    out.push(case("raised".to_owned(), raised));
+    let diagonal = scene.bounds_diagonal();
+    let center = bounds_center(scene);
+    for (i, light) in scene.lights.iter().enumerate() {
+        let towards = (center - light_center(light))
+            .try_normalize()
+            .unwrap_or(DVec3::X);
+        for percent in [5, 20] {
+            let mut s = scene.clone();
+            s.lights[i] = moved_light(light, towards * (diagonal * f64::from(percent) / 100.0));
+            out.push(case(format!("light {} moved {percent}%", i + 1), s));
+        }
+    }
+    if scene.lights.len() > 1 {
+        let mut s = scene.clone();
+        s.lights.remove(0);
+        out.push(case("light 1 removed".to_owned(), s));
+    }
+    if let Some(first) = scene.lights.first() {
+        let mut s = scene.clone();
+        s.lights.push(Light::Point {
+            position: ((eye + light_center(first)) * 0.5).to_array(),
+        });
+        out.push(case("light added".to_owned(), s));
+    }
+    for res in [1, 2, 4] {
+        out.push(Case {
+            name: format!("train {res}×{res}"),
+            scene: scene.clone(),
+            train_res: Some(res),
+        });
+    }
+    out
+}
+
+/// The original setup's trained trees.
+struct Trained {
+    ordered: Bvh,
+    srdh: Bvh,
+}
+
+impl Trained {
+    fn new(scene: &Scene, sah: &Bvh, config: &BakeConfig) -> Result<Trained, BuildError> {
+        let rays = shadow_rays(scene, &sah.view(), config.train_res, config.train_seed);
+        let hits = AllHits::trace(sah, &rays);
+        let ordered = ordered(sah, &rays, &hits, config);
+        let (srdh, _) = srdh_stage(&scene.triangles, sah, &rays, &hits, config)?;
+        Ok(Trained { ordered, srdh })
+    }
+}
+
+/// The rays of the pixels with odd row and column of a `2·res`×`2·res`
+/// render: a `res`×`res` grid that shares no pixel centre with a
+/// `res`×`res` render (centres at (4k + 3)/(8·res) against (4k + 2)/(8·res)
+/// of the image), so a second pre-render of the same size, disjoint from
+/// the first.
+fn offset_grid_rays(scene: &Scene, sah: &Bvh, res: u32, seed: u64) -> Vec<Ray> {
+    let double = res.saturating_mul(2);
+    let render = shadow_rays_with_pixels(scene, &sah.view(), double, seed);
+    let n = u64::from(double);
+    render
+        .pixels
+        .iter()
+        .zip(&render.rays)
+        .filter(|(&p, _)| (p % n) % 2 == 1 && (p / n) % 2 == 1)
+        .map(|(_, r)| *r)
+        .collect()
+}
+
+/// Run every case of [`cases`] on `scene`.
+///
+/// # Errors
+/// A failed build.
+pub fn run_moves(
+    scene: &Scene,
+    scene_name: &str,
+    config: &MovesConfig,
+    progress: &mut dyn Progress,
+) -> Result<MovesReport, BuildError> {
+    let bake = &config.bake;
+    progress.stage("SAH build");
+    let sah = build_sah(&scene.triangles, &bake.srdh.sah)?;
+    progress.stage(&format!("bakes of the original setup ({0}×{0})", bake.train_res));
+    let original = Trained::new(scene, &sah, bake)?;
+    let mut reports = Vec::new();
+    for case in cases(scene) {
+        progress.stage(&case.name);
+        let retrained;
+        let trained = match case.train_res {
+            Some(train_res) => {
+                retrained = Trained::new(scene, &sah, &BakeConfig { train_res, ..*bake })?;
+                &retrained
+            }
+            None => &original,
+        };
+        reports.push(run_case(&case, &sah, trained, config));
+    }
+    Ok(MovesReport {
+        scene: scene_name.to_owned(),
+        triangles: scene.triangles.len(),
+        cases: reports,
+    })
+}
+
+/// `cost / best`, and 1 where both are 0 (no test rays: nothing to win or lose).
+fn ratio(cost: f64, best: f64) -> f64 {
+    if best == 0.0 && cost == 0.0 {
+        1.0
+    } else {
+        cost / best
+    }
+}
+
+/// One case: the test render, the fixed orders, and each method.
+fn run_case(case: &Case, sah: &Bvh, trained: &Trained, config: &MovesConfig) -> CaseReport {
+    let changed = &case.scene;
+    let test = shadow_rays(changed, &sah.view(), config.test_res, config.test_seed);
+    let fixed: Vec<f64> = FIXED
+        .iter()
+        .map(|&(_, kernel)| fixed_cost_per_ray(sah, kernel, &test))
+        .collect();
+    let best = (0..FIXED.len())
+        .min_by(|&a, &b| fixed[a].total_cmp(&fixed[b]))
+        .unwrap_or(0);
+    let best_fixed = BestFixed {
+        name: FIXED[best].0.to_owned(),
+        cost_per_ray: fixed[best],
+    };
+    // What an engine would run when the setup changes: both pre-renders,
+    // the refits and the choice.
+    let start = Instant::now();
+    let seed = config.bake.train_seed;
+    let pre = shadow_rays(changed, &sah.view(), config.refit_res, seed);
+    let choose_on = offset_grid_rays(changed, sah, config.refit_res, seed);
+    let (srdh_refit, _) = refit_tree(&trained.srdh, &pre, &config.bake);
+    let (sah_refit, _) = refit_tree(sah, &pre, &config.bake);
+    let fixed_trees: Vec<Bvh> = FIXED.iter().map(|&(_, k)| with_fixed_order(sah, k)).collect();
+    let mut candidates = vec![&srdh_refit, &sah_refit];
+    candidates.extend(fixed_trees.iter());
+    let (chosen, _) = cheapest(&candidates, &choose_on);
+    let select_ms = start.elapsed().as_secs_f64() * 1e3;
+    let selected = match chosen {
+        0 => "srdh refit".to_owned(),
+        1 => "sah refit".to_owned(),
+        i => FIXED[i - 2].0.to_owned(),
+    };
+    let select = if chosen >= 2 {
+        fixed[chosen - 2]
+    } else {
+        cost_per_ray(candidates[chosen], &test)
+    };
+    let costs = [
+        best_fixed.cost_per_ray,
+        cost_per_ray(&trained.ordered, &test),
+        cost_per_ray(&trained.srdh, &test),
+        cost_per_ray(&srdh_refit, &test),
+        select,
+    ];
+    let methods = METHODS
+        .iter()
+        .zip(costs)
+        .map(|(name, cost_per_ray)| MethodCost {
+            name: (*name).to_owned(),
+            cost_per_ray,
+            ratio: ratio(cost_per_ray, best_fixed.cost_per_ray),
+        })
+        .collect();
+    CaseReport {
+        case: case.name.clone(),
+        test_rays: test.len(),
+        best_fixed,
+        methods,
+        selected,
+        select_ms,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::procedural::city;
+
+    struct Silent;
+    impl Progress for Silent {
+        fn stage(&mut self, _: &str) {}
+    }
+
+    /// Every case the suite names, each a change of the setup alone.
+    #[test]
+    fn the_cases_change_only_the_camera_or_the_lights() {
+        let scene = city(2000, 1);
+        let all = cases(&scene);
+        let names: Vec<&str> = all.iter().map(|c| c.name.as_str()).collect();
+        let lights = scene.lights.len();
+        assert!(lights > 1, "the city has {lights} lights");
+        assert_eq!(all.len(), 1 + 3 + 3 + 1 + 2 * lights + 1 + 1 + 3, "{names:?}");
+        for name in ["unchanged", "walk 50%", "turn 180°", "raised", "light 1 moved 20%", "light 1 removed", "light added", "train 1×1"] {
+            assert!(names.contains(&name), "no {name} in {names:?}");
+        }
+        for c in &all {
+            assert_eq!(c.scene.triangles, scene.triangles, "{}", c.name);
+        }
+        let turned = &all[names.iter().position(|n| *n == "turn 180°").unwrap()].scene.camera;
+        // Turned half round about y (the city's up): the target is mirrored
+        // through the eye across x and z, at its height.
+        assert_eq!(scene.camera.up, [0.0, 1.0, 0.0]);
+        assert_eq!(turned.target[1], scene.camera.target[1]);
+        for a in [0, 2] {
+            let back = 2.0 * scene.camera.eye[a] - scene.camera.target[a];
+            assert!((turned.target[a] - back).abs() < 1e-9 * (1.0 + back.abs()), "{turned:?}");
+        }
+        let added = &all[names.iter().position(|n| *n == "light added").unwrap()].scene;
+        assert_eq!(added.lights.len(), lights + 1);
+    }
+
+    /// The costs are exact counts: a second run repeats the first exactly;
+    /// sah-best is the best fixed order, and select never costs its own
+    /// choosing rays more than the SAH tree's best fixed order on them.
+    #[test]
+    fn a_run_repeats_and_its_ratios_are_its_costs() {
+        let scene = city(3000, 2);
+        let config = MovesConfig {
+            test_res: 24,
+            refit_res: 8,
+            bake: BakeConfig {
+                train_res: 8,
+                ..BakeConfig::default()
+            },
+            ..MovesConfig::default()
+        };
+        // Only the times may differ.
+        let run = || {
+            let mut report = run_moves(&scene, "city", &config, &mut Silent).unwrap();
+            for c in &mut report.cases {
+                assert!(c.select_ms > 0.0);
+                c.select_ms = 0.0;
+            }
+            report
+        };
+        let first = run();
+        assert_eq!(first, run());
+        assert_eq!(first.cases.len(), cases(&scene).len());
+        for c in &first.cases {
+            let names: Vec<&str> = c.methods.iter().map(|m| m.name.as_str()).collect();
+            assert_eq!(names, METHODS);
+            assert_eq!(c.methods[0].ratio, 1.0, "{}", c.case);
+            for m in &c.methods {
+                assert_eq!(m.ratio, ratio(m.cost_per_ray, c.best_fixed.cost_per_ray));
+            }
+        }
+        assert_eq!(first.cases[0].case, "unchanged");
+        assert!(first.cases[0].test_rays > 0);
+    }
+
+    /// The second grid shares no pixel with the first render, and is as large.
+    #[test]
+    fn the_choosing_grid_is_disjoint_from_the_refit_render() {
+        let scene = city(2000, 4);
+        let sah = build_sah(&scene.triangles, &crate::sah::SahConfig::default()).unwrap();
+        let first = shadow_rays(&scene, &sah.view(), 8, 1);
+        let second = offset_grid_rays(&scene, &sah, 8, 1);
+        assert!(!second.is_empty());
+        for r in &second {
+            assert!(!first.iter().any(|f| f.origin == r.origin), "a shared origin");
+        }
+    }
+}
