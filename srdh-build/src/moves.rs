@@ -8,7 +8,7 @@ use crate::allhits::AllHits;
 use crate::bake::{ordered, srdh_stage, BakeConfig};
 use crate::bench::Progress;
 use crate::raygen::{shadow_rays, shadow_rays_with_pixels};
-use crate::refit::{cheapest, cost_per_ray, fixed_cost_per_ray, refit_tree, with_fixed_order};
+use crate::refit::{cheapest, cost_per_ray, fixed_cost_per_ray, refit_tree};
 use crate::sah::{build_sah, BuildError};
 use crate::scene::{Light, Scene};
 use crate::tree::Bvh;
@@ -205,9 +205,7 @@ pub fn cases(scene: &Scene) -> Vec<Case> {
     let diagonal = scene.bounds_diagonal();
     let center = bounds_center(scene);
     for (i, light) in scene.lights.iter().enumerate() {
-        let towards = (center - light_center(light))
-            .try_normalize()
-            .unwrap_or(DVec3::X);
+        let towards = (center - light_center(light)).try_normalize().unwrap_or(DVec3::X);
         for percent in [5, 20] {
             let mut s = scene.clone();
             s.lights[i] = moved_light(light, towards * (diagonal * f64::from(percent) / 100.0));
@@ -337,20 +335,27 @@ fn run_case(case: &Case, sah: &Bvh, trained: &Trained, config: &MovesConfig) -> 
     let choose_on = offset_grid_rays(changed, sah, config.refit_res, seed);
     let (srdh_refit, _) = refit_tree(&trained.srdh, &pre, &config.bake);
     let (sah_refit, _) = refit_tree(sah, &pre, &config.bake);
-    let fixed_trees: Vec<Bvh> = FIXED.iter().map(|&(_, k)| with_fixed_order(sah, k)).collect();
-    let mut candidates = vec![&srdh_refit, &sah_refit];
-    candidates.extend(fixed_trees.iter());
-    let (chosen, _) = cheapest(&candidates, &choose_on);
+    // The fixed orders are priced in place, not copied: the first of equals
+    // is kept, refits before fixed orders.
+    let (refit_best, refit_costs) = cheapest(&[&srdh_refit, &sah_refit], &choose_on);
+    let mut chosen = refit_best;
+    let mut least = refit_costs[refit_best];
+    for (i, &(_, kernel)) in FIXED.iter().enumerate() {
+        let cost = fixed_cost_per_ray(sah, kernel, &choose_on);
+        if cost < least {
+            (chosen, least) = (i + 2, cost);
+        }
+    }
     let select_ms = start.elapsed().as_secs_f64() * 1e3;
     let selected = match chosen {
         0 => "srdh refit".to_owned(),
         1 => "sah refit".to_owned(),
         i => FIXED[i - 2].0.to_owned(),
     };
-    let select = if chosen >= 2 {
-        fixed[chosen - 2]
-    } else {
-        cost_per_ray(candidates[chosen], &test)
+    let select = match chosen {
+        0 => cost_per_ray(&srdh_refit, &test),
+        1 => cost_per_ray(&sah_refit, &test),
+        i => fixed[i - 2],
     };
     let costs = [
         best_fixed.cost_per_ray,
@@ -397,20 +402,34 @@ mod tests {
         let lights = scene.lights.len();
         assert!(lights > 1, "the city has {lights} lights");
         assert_eq!(all.len(), 1 + 3 + 3 + 1 + 2 * lights + 1 + 1 + 3, "{names:?}");
-        for name in ["unchanged", "walk 50%", "turn 180°", "raised", "light 1 moved 20%", "light 1 removed", "light added", "train 1×1"] {
+        for name in [
+            "unchanged",
+            "walk 50%",
+            "turn 180°",
+            "raised",
+            "light 1 moved 20%",
+            "light 1 removed",
+            "light added",
+            "train 1×1",
+        ] {
             assert!(names.contains(&name), "no {name} in {names:?}");
         }
         for c in &all {
             assert_eq!(c.scene.triangles, scene.triangles, "{}", c.name);
         }
-        let turned = &all[names.iter().position(|n| *n == "turn 180°").unwrap()].scene.camera;
+        let turned = &all[names.iter().position(|n| *n == "turn 180°").unwrap()]
+            .scene
+            .camera;
         // Turned half round about y (the city's up): the target is mirrored
         // through the eye across x and z, at its height.
         assert_eq!(scene.camera.up, [0.0, 1.0, 0.0]);
         assert_eq!(turned.target[1], scene.camera.target[1]);
         for a in [0, 2] {
             let back = 2.0 * scene.camera.eye[a] - scene.camera.target[a];
-            assert!((turned.target[a] - back).abs() < 1e-9 * (1.0 + back.abs()), "{turned:?}");
+            assert!(
+                (turned.target[a] - back).abs() < 1e-9 * (1.0 + back.abs()),
+                "{turned:?}"
+            );
         }
         let added = &all[names.iter().position(|n| *n == "light added").unwrap()].scene;
         assert_eq!(added.lights.len(), lights + 1);

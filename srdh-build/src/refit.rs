@@ -316,7 +316,11 @@ pub fn refit(
     for (input, (bvh, (refitted, _))) in inputs.iter().zip(&refits).enumerate() {
         consider(input, Order::Refitted, cost_per_ray(refitted, validate));
         for kernel in Kernel::ALL {
-            consider(input, Order::Fixed(kernel), fixed_cost_per_ray(bvh, kernel, validate));
+            consider(
+                input,
+                Order::Fixed(kernel),
+                fixed_cost_per_ray(bvh, kernel, validate),
+            );
         }
     }
     let chosen = best.map_or(0, |(i, _)| i);
@@ -349,8 +353,8 @@ pub fn refit(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::raygen::shadow_rays;
     use crate::eval::count;
+    use crate::raygen::shadow_rays;
     use crate::sah::build_sah;
     use crate::scene::Scene;
 
@@ -387,12 +391,15 @@ mod tests {
             let cost = cost_per_ray(&refitted, &rays);
             assert_eq!(cost, count(&refitted.view(), &rays).0.cost_per_ray());
             for kernel in Kernel::ALL {
-                let fixed = count(&with_fixed_order(tree, kernel).view(), &rays).0.cost_per_ray();
+                let fixed = count(&with_fixed_order(tree, kernel).view(), &rays)
+                    .0
+                    .cost_per_ray();
                 assert_eq!(fixed_cost_per_ray(tree, kernel, &rays), fixed, "{kernel}");
                 assert!(cost <= fixed, "{cost} > {fixed} under {kernel}");
             }
             // The tree is the input's: same boxes, same leaves.
-            let shape = |b: &Bvh| -> Vec<_> { b.nodes().iter().map(|n| (n.min, n.max, n.is_leaf())).collect() };
+            let shape =
+                |b: &Bvh| -> Vec<_> { b.nodes().iter().map(|n| (n.min, n.max, n.is_leaf())).collect() };
             assert_eq!(shape(&refitted), shape(tree));
             // And every answer the same.
             assert_eq!(count(&refitted.view(), &rays).1, count(&tree.view(), &rays).1);
@@ -412,7 +419,11 @@ mod tests {
         assert_eq!((r.train_rays, r.validate_rays), (train.len(), validate.len()));
         assert_eq!(train.len() + validate.len(), rays.len());
         assert_eq!(r.candidates.len(), 10);
-        let least = r.candidates.iter().map(|c| c.cost_per_ray).fold(f64::MAX, f64::min);
+        let least = r
+            .candidates
+            .iter()
+            .map(|c| c.cost_per_ray)
+            .fold(f64::MAX, f64::min);
         assert_eq!(r.candidates[r.chosen].cost_per_ray, least);
         assert_eq!(cost_per_ray(&out.bvh, &validate), least);
         // Given validation rays are used as given, and the refit sees all of NEW.

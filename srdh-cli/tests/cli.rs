@@ -1661,7 +1661,15 @@ fn refit_keeps_the_cheapest_candidate_and_refuses_blobs_of_other_scenes() {
     ok(args!["rays", scene, "--res", "9", "--seed", "4", "-o", val]);
     let out_blob = f.path("out.srdh");
     let out = ok(args![
-        "refit", srdh_blob, sah_blob, "--rays", new, "--validate", val, "-o", out_blob
+        "refit",
+        srdh_blob,
+        sah_blob,
+        "--rays",
+        new,
+        "--validate",
+        val,
+        "-o",
+        out_blob
     ]);
     let costs: Vec<f64> = out
         .lines()
@@ -1682,7 +1690,12 @@ fn refit_keeps_the_cheapest_candidate_and_refuses_blobs_of_other_scenes() {
     let split = ok(args!["refit", srdh_blob, "--rays", new, "-o", out_blob]);
     assert!(split.contains("split by splitmix64"), "{split}");
     let again = ok(args!["refit", srdh_blob, "--rays", new, "-o", out_blob]);
-    let without_ms = |s: &str| s.lines().filter(|l| !l.starts_with("took")).collect::<Vec<_>>().join("\n");
+    let without_ms = |s: &str| {
+        s.lines()
+            .filter(|l| !l.starts_with("took"))
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
     assert_eq!(without_ms(&split), without_ms(&again));
     // A blob of other triangles is refused, and the output kept.
     let before = std::fs::read(&out_blob).unwrap();
@@ -1696,5 +1709,144 @@ fn refit_keeps_the_cheapest_candidate_and_refuses_blobs_of_other_scenes() {
     );
     assert_eq!(std::fs::read(&out_blob).unwrap(), before);
     // The output may not be an input.
-    fails(args!["refit", srdh_blob, "--rays", new, "-o", srdh_blob], &["refusing to overwrite an input"]);
+    fails(
+        args!["refit", srdh_blob, "--rays", new, "-o", srdh_blob],
+        &["refusing to overwrite an input"],
+    );
+}
+
+/// `srdh stability --moves`: every case with every method's ratio in the
+/// JSON the issue names, the same on a second run (exact counts), and a
+/// chart with its 1.0 and 1.02 lines.
+#[test]
+fn stability_moves_reports_every_case_and_repeats() {
+    let f = Fixture::new();
+    let scene = f.path("scene.toml");
+    let run = |json: &Path, chart: &Path| {
+        ok(args![
+            "stability",
+            scene,
+            "--moves",
+            "--test-res",
+            "16",
+            "--json",
+            json,
+            "--chart",
+            chart
+        ])
+    };
+    let (json, chart) = (f.path("moves.json"), f.path("moves.svg"));
+    let out = run(&json, &chart);
+    for needle in [
+        "unchanged",
+        "turn 90°",
+        "light 2 moved 20%",
+        "light 1 removed",
+        "light added",
+        "train 4×4",
+        "worst case",
+    ] {
+        assert!(out.contains(needle), "no {needle:?} in {out}");
+    }
+    let report = read_json(&json);
+    assert_eq!(report["scene"], scene_dir_name(&scene).as_str());
+    let cases = report["cases"].as_array().unwrap();
+    // unchanged, 3 walks, 3 turns, raised, 2 lights × 2 moves, removed, added, 3 training sets.
+    assert_eq!(cases.len(), 1 + 3 + 3 + 1 + 4 + 1 + 1 + 3);
+    for c in cases {
+        assert!(c["case"].is_string() && c["test_rays"].is_u64());
+        let best = c["best_fixed"]["cost_per_ray"].as_f64().unwrap();
+        assert!(c["best_fixed"]["name"].as_str().unwrap().starts_with("sah-"));
+        let methods = c["methods"].as_array().unwrap();
+        let names: Vec<&str> = methods.iter().map(|m| m["name"].as_str().unwrap()).collect();
+        assert_eq!(names, ["sah-best", "ordered", "srdh", "refit", "select"]);
+        for m in methods {
+            let (cost, ratio) = (m["cost_per_ray"].as_f64().unwrap(), m["ratio"].as_f64().unwrap());
+            if best > 0.0 {
+                assert!((ratio - cost / best).abs() < 1e-12, "{c}");
+            }
+        }
+    }
+    let (json2, chart2) = (f.path("moves2.json"), f.path("moves2.svg"));
+    run(&json2, &chart2);
+    assert_eq!(read_json(&json2), report, "a second run differs");
+    let svg = std::fs::read_to_string(&chart).unwrap();
+    assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+    for needle in ["1.00", "1.02", "select", "refit", "turn 90°"] {
+        assert!(svg.contains(needle), "the chart has no {needle:?}");
+    }
+    // --moves sets its own training sets.
+    fails(
+        args!["stability", scene, "--moves", "--train-res", "4"],
+        &["--train-res"],
+    );
+}
+
+/// The scene name `srdh` gives `DIR/scene.toml`: its directory's.
+fn scene_dir_name(scene: &Path) -> String {
+    scene
+        .parent()
+        .unwrap()
+        .file_name()
+        .unwrap()
+        .to_string_lossy()
+        .into_owned()
+}
+
+/// `--train-rays` with several files trains on their union: the same blob
+/// as one file holding all their rays, in the order given.
+#[test]
+fn several_training_ray_files_bake_as_their_union() {
+    let f = Fixture::new();
+    let scene = f.path("scene.toml");
+    let (a, b) = (f.path("a.rays"), f.path("b.rays"));
+    ok(args!["rays", scene, "--res", "6", "--seed", "1", "-o", a]);
+    ok(args!["rays", scene, "--res", "9", "--seed", "2", "-o", b]);
+    let mut union = read_rays(&a).unwrap();
+    union.extend(read_rays(&b).unwrap());
+    let both = f.write("both.rays", encode_rays(&union).unwrap());
+    for method in ["ordered", "srdh"] {
+        let (from_two, from_one) = (f.path("two.srdh"), f.path("one.srdh"));
+        let out = ok(args![
+            "bake",
+            scene,
+            "-o",
+            from_two,
+            "--method",
+            method,
+            "--train-rays",
+            a,
+            b
+        ]);
+        assert!(
+            out.contains(&format!(
+                "training rays from {} and {}: {} rays, ",
+                a.display(),
+                b.display(),
+                union.len()
+            )),
+            "{out}"
+        );
+        ok(args![
+            "bake",
+            scene,
+            "-o",
+            from_one,
+            "--method",
+            method,
+            "--train-rays",
+            both
+        ]);
+        assert_eq!(
+            std::fs::read(&from_two).unwrap(),
+            std::fs::read(&from_one).unwrap(),
+            "{method}"
+        );
+    }
+    // Each file is checked: a missing one is named.
+    let missing = f.path("missing.rays");
+    fails(
+        args!["bake", scene, "-o", f.path("x.srdh"), "--train-rays", a, missing],
+        &["missing.rays"],
+    );
 }

@@ -277,10 +277,12 @@ pub struct Args {
     /// Resolution N of the N×N training pre-render (ordered, srdh).
     #[arg(long, default_value_t = BakeConfig::default().train_res, value_parser = super::resolution())]
     train_res: u32,
-    /// Train on these rays instead of a pre-render (ordered, srdh): a
-    /// `*.rays` file, e.g. a renderer's own representative shadow rays.
-    #[arg(long, value_name = "RAYS", conflicts_with = "train_res")]
-    train_rays: Option<PathBuf>,
+    /// Train on these rays instead of a pre-render (ordered, srdh): one or
+    /// more `*.rays` files, e.g. a renderer's own representative shadow
+    /// rays, or the pre-renders of several views (`srdh rays` of each); the
+    /// bake trains on their union, in the order given.
+    #[arg(long, value_name = "RAYS", num_args = 1.., conflicts_with = "train_res")]
+    train_rays: Vec<PathBuf>,
     /// Kernels to choose from (ordered, srdh).
     #[arg(long, value_enum, default_value_t = KernelsArg::All)]
     kernels: KernelsArg,
@@ -308,7 +310,7 @@ fn first_child(kernel: Kernel) -> &'static str {
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
     let mut inputs = args.scene.files()?;
-    if let Some(path) = &args.train_rays {
+    for path in &args.train_rays {
         super::check_input(path)?;
         inputs.push(path.clone());
     }
@@ -322,12 +324,12 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             args.method.to_possible_value().map_or_else(String::new, |v| v.get_name().to_owned())
         );
     }
-    if args.train_rays.is_some() && matches!(args.method, MethodArg::Sah) {
+    if !args.train_rays.is_empty() && matches!(args.method, MethodArg::Sah) {
         anyhow::bail!("--train-rays trains --method ordered or srdh; --method sah reads no rays");
     }
     let start = Instant::now();
     let scene = args.scene.load()?;
-    let train_rays = args.train_rays.as_deref().map(read_rays).transpose()?;
+    let train_rays = union_of(&args.train_rays)?;
     let load_s = start.elapsed().as_secs_f64();
     if train_rays.is_none() && !matches!(args.method, MethodArg::Sah) {
         super::check_render("--train-res", args.train_res, scene.lights.len())?;
@@ -406,9 +408,10 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         bvh.depth()
     );
     if config.method != Method::Sah {
-        let source = match &args.train_rays {
-            Some(path) => format!("training rays from {}", path.display()),
-            None => format!("training rays from a {0}×{0} pre-render", args.train_res),
+        let source = if args.train_rays.is_empty() {
+            format!("training rays from a {0}×{0} pre-render", args.train_res)
+        } else {
+            format!("training rays from {}", list_paths(&args.train_rays))
         };
         outln!(
             "  {source}: {} rays, {} of them blocked by a triangle",
@@ -435,7 +438,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         times.sah_s
     );
     if config.method != Method::Sah {
-        if args.train_rays.is_none() {
+        if args.train_rays.is_empty() {
             took.push_str(&format!(", training render {:.2} s", times.train_rays_s));
         }
         took.push_str(&format!(
@@ -485,16 +488,44 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             args.output.display()
         ),
     }
-    if let Some(path) = &args.train_rays {
-        if times.train_rays_occluded == 0 {
-            eprintln!(
-                "srdh: warning: no ray of {} hits a triangle of {}, so none tells the build where the occluders are (rays of another scene?)",
-                path.display(),
-                args.scene.describe()
-            );
-        }
+    if !args.train_rays.is_empty() && times.train_rays_occluded == 0 {
+        eprintln!(
+            "srdh: warning: no ray of {} hits a triangle of {}, so none tells the build where the occluders are (rays of another scene?)",
+            list_paths(&args.train_rays),
+            args.scene.describe()
+        );
     }
     Ok(())
+}
+
+/// The rays of every file of `paths`, one after another: the union a bake
+/// trains on (`None` for no file: the bake renders its own).
+fn union_of(paths: &[PathBuf]) -> anyhow::Result<Option<Vec<srdh_core::Ray>>> {
+    if paths.is_empty() {
+        return Ok(None);
+    }
+    let mut rays = Vec::new();
+    for path in paths {
+        rays.extend(read_rays(path)?);
+    }
+    if u32::try_from(rays.len()).is_err() {
+        anyhow::bail!(
+            "--train-rays: {} rays in all, more than the {} a ray set holds",
+            rays.len(),
+            u32::MAX
+        );
+    }
+    Ok(Some(rays))
+}
+
+/// `A`, `A and B`, `A, B and C`: the paths for messages.
+fn list_paths(paths: &[PathBuf]) -> String {
+    let shown: Vec<String> = paths.iter().map(|p| p.display().to_string()).collect();
+    match shown.split_last() {
+        None => String::new(),
+        Some((last, [])) => last.clone(),
+        Some((last, rest)) => format!("{} and {last}", rest.join(", ")),
+    }
 }
 
 /// `NAME COST, NAME COST, …`: each candidate's summed training cost, per ray,

@@ -4,6 +4,7 @@
 
 use plotters::prelude::*;
 use srdh_build::bench::BenchReport;
+use srdh_build::moves::MovesReport;
 use srdh_build::stability::StabilityReport;
 use std::path::Path;
 
@@ -156,6 +157,90 @@ pub fn write_stability_chart(report: &StabilityReport, path: &Path) -> anyhow::R
                 ))
                 .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], style));
             chart.draw_series(points.iter().map(|&p| Circle::new(p, 4, color.filled())))?;
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK.mix(0.3))
+            .draw()?;
+        root.present()?;
+    }
+    super::write_text(path, &svg)
+}
+
+/// `srdh stability --moves --chart`: each method's cost over the best fixed
+/// SAH order's (y) per changed setup (x, in the suite's order), with lines
+/// at 1.0 (as good as the best fixed order) and 1.02 (the target's bound).
+pub fn write_moves_chart(report: &MovesReport, path: &Path) -> anyhow::Result<()> {
+    let n = report.cases.len().max(1);
+    let ratios = report
+        .cases
+        .iter()
+        .flat_map(|c| c.methods.iter().map(|m| m.ratio));
+    let (y_min, y_max) = ratios
+        .filter(|v| v.is_finite())
+        .fold((1.0_f64, 1.02_f64), |(lo, hi), v| (lo.min(v), hi.max(v)));
+    let span = (y_max - y_min).max(0.05);
+    let (y_lo, y_hi) = (y_min - 0.05 * span, y_max + 0.35 * span);
+    let (x_lo, x_hi) = (-0.5, n as f64 - 0.5);
+    let names: Vec<String> = report.cases.iter().map(|c| c.case.clone()).collect();
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (1200, 620)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let caption = format!(
+            "{}: {} triangles; cost over the best fixed SAH order's, per changed setup",
+            report.scene, report.triangles
+        );
+        let mut chart = ChartBuilder::on(&root)
+            .caption(caption, ("sans-serif", 18))
+            .margin(16)
+            .x_label_area_size(120)
+            .y_label_area_size(64)
+            .build_cartesian_2d(x_lo..x_hi, y_lo..y_hi)?;
+        chart
+            .configure_mesh()
+            .light_line_style(WHITE)
+            .x_labels(n)
+            .x_label_style(
+                ("sans-serif", 12)
+                    .into_text_style(&root)
+                    .transform(FontTransform::Rotate90),
+            )
+            .x_label_formatter(&|x| {
+                let i = x.round();
+                if (x - i).abs() < 1e-6 && i >= 0.0 {
+                    names.get(i as usize).cloned().unwrap_or_default()
+                } else {
+                    String::new()
+                }
+            })
+            .y_desc("cost per test ray / best fixed SAH order's")
+            .draw()?;
+        for (y, style) in [
+            (1.0, BLACK.mix(0.5).stroke_width(1)),
+            (1.02, RED.mix(0.5).stroke_width(1)),
+        ] {
+            chart
+                .draw_series(LineSeries::new([(x_lo, y), (x_hi, y)], style))?
+                .label(format!("{y:.2}"))
+                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], style));
+        }
+        let colors = [BLACK, BLUE, RED, RGBColor(230, 140, 0), RGBColor(0, 150, 60)];
+        for (k, (name, color)) in srdh_build::moves::METHODS.iter().zip(colors).enumerate() {
+            let points: Vec<(f64, f64)> = report
+                .cases
+                .iter()
+                .enumerate()
+                .filter_map(|(i, c)| c.methods.get(k).map(|m| (i as f64, m.ratio)))
+                .collect();
+            let style = color.stroke_width(2);
+            chart
+                .draw_series(LineSeries::new(points.iter().copied(), style))?
+                .label(*name)
+                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], style));
+            chart.draw_series(points.iter().map(|&p| Circle::new(p, 3, color.filled())))?;
         }
         chart
             .configure_series_labels()

@@ -244,9 +244,10 @@ pub fn write_text(path: &Path, text: &str) -> anyhow::Result<()> {
 /// read from a file), the kernel re-choice and the build parameters.
 #[derive(clap::Args)]
 pub struct EvalArgs {
-    /// Resolution N of the N×N test render.
-    #[arg(long, default_value_t = 256, value_parser = resolution())]
-    pub test_res: u32,
+    /// Resolution N of the N×N test render [default: 256; with `stability
+    /// --moves`, 64, one render per changed setup].
+    #[arg(long, value_parser = resolution())]
+    pub test_res: Option<u32>,
     /// Test on this ray file instead of rendering the test rays.
     #[arg(long)]
     pub test_rays: Option<PathBuf>,
@@ -262,18 +263,19 @@ impl EvalArgs {
     /// rays read, or the render's size checked; the rest as
     /// [`BenchConfig::default`].
     pub fn config(&self, lights: usize) -> anyhow::Result<BenchConfig> {
+        let test_res = self.test_res.unwrap_or(BenchConfig::default().test_res);
         let test_rays = match &self.test_rays {
             Some(path) => {
                 check_input(path)?;
                 Some(srdh_build::rayfile::read_rays(path)?)
             }
             None => {
-                check_render("--test-res", self.test_res, lights)?;
+                check_render("--test-res", test_res, lights)?;
                 None
             }
         };
         Ok(BenchConfig {
-            test_res: self.test_res,
+            test_res,
             test_rays,
             srdh: self.build.srdh_config(KernelSet::All)?,
             kernel_passes: self.kernel_passes,

@@ -39,7 +39,8 @@ pub struct Args {
 /// triangles' order in the blob is their identity.
 fn load_tree(path: &Path) -> anyhow::Result<Bvh> {
     let map = super::map_file(path)?;
-    let view = BvhView::from_bytes(&map).with_context(|| format!("{} is not a valid srdh blob", path.display()))?;
+    let view =
+        BvhView::from_bytes(&map).with_context(|| format!("{} is not a valid srdh blob", path.display()))?;
     let identity = (0..view.triangles().len() as u32).collect();
     Bvh::new(view.nodes().to_vec(), view.triangles().to_vec(), identity)
         .with_context(|| format!("{}: its tree cannot be rebuilt", path.display()))

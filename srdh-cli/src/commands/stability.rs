@@ -2,6 +2,9 @@
 
 use super::bench::Spinner;
 use crate::output::outln;
+use srdh_build::bake::BakeConfig;
+use srdh_build::moves::{run_moves, MovesConfig, MovesReport};
+use srdh_build::srdh::KernelSet;
 use srdh_build::stability::{run_stability, StabilityReport};
 use std::path::PathBuf;
 
@@ -21,7 +24,23 @@ pub struct Args {
         value_parser = super::resolution()
     )]
     train_res: Vec<u32>,
-    /// Also draw each method's cost per training set, by its training rays, as an SVG here.
+    /// Instead of training sets, the setups a blob meets in use: the camera
+    /// walked 5/20/50% to its target, turned 30/90/180° about its up axis
+    /// and raised; each light moved 5% and 20% of the scene's diagonal
+    /// towards the scene's centre; the first light removed (of several); a
+    /// light added half-way from the eye to the first light; training sets
+    /// of 1×1, 2×2 and 4×4. Methods, baked for the original setup at 16×16:
+    /// sah-best, ordered, srdh; refit (srdh's tree with kernels and leaf
+    /// orders re-chosen on a 16×16 pre-render of the changed setup); select
+    /// (of srdh refitted, SAH refitted and the SAH tree under each fixed
+    /// order, the cheapest on a second 16×16 grid of pixels, the odd rows
+    /// and columns of a 32×32 render, which shares no pixel with the
+    /// first). Each cost is divided by the best fixed SAH order's on a
+    /// 64×64 render of the changed setup (`--test-res`).
+    #[arg(long, conflicts_with_all = ["train_res", "test_rays"])]
+    moves: bool,
+    /// Also draw each method's cost per training set, by its training rays, as an SVG here
+    /// (with `--moves`: each method's ratio per case, with lines at 1.0 and 1.02).
     #[arg(long, value_name = "SVG")]
     chart: Option<PathBuf>,
     /// Also write the report as JSON here (a file is replaced atomically,
@@ -43,6 +62,9 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let name = args.scene.name();
     for &res in &args.train_res {
         super::check_render("--train-res", res, scene.lights.len())?;
+    }
+    if args.moves {
+        return run_moves_suite(args, &scene, &name);
     }
     let config = args.eval.config(scene.lights.len())?;
     let report = run_stability(&scene, &name, &config, &args.train_res, &mut Spinner::new())?;
@@ -83,5 +105,81 @@ fn print_report(report: &StabilityReport) -> anyhow::Result<()> {
         );
     }
     outln!("cost = box tests + triangle tests per test ray; negative is better");
+    Ok(())
+}
+
+/// `srdh stability --moves`.
+fn run_moves_suite(args: &Args, scene: &srdh_build::scene::Scene, name: &str) -> anyhow::Result<()> {
+    let test_res = args.eval.test_res.unwrap_or(MovesConfig::default().test_res);
+    // A light added makes one more ray per pixel.
+    super::check_render("--test-res", test_res, scene.lights.len() + 1)?;
+    let config = MovesConfig {
+        test_res,
+        bake: BakeConfig {
+            srdh: args.eval.build.srdh_config(KernelSet::All)?,
+            kernel_passes: args.eval.kernel_passes,
+            ..BakeConfig::default()
+        },
+        ..MovesConfig::default()
+    };
+    let report = run_moves(scene, name, &config, &mut Spinner::new())?;
+    print_moves(&report, &config)?;
+    if let Some(path) = &args.json {
+        super::write_json(path, &report)?;
+    }
+    if let Some(path) = &args.chart {
+        super::chart::write_moves_chart(&report, path)?;
+    }
+    Ok(())
+}
+
+fn print_moves(report: &MovesReport, config: &MovesConfig) -> anyhow::Result<()> {
+    outln!(
+        "{}: {} triangles; per changed setup, cost per test ray ({2}×{2} render) over the best fixed SAH order's; below 1 is better",
+        report.scene,
+        report.triangles,
+        config.test_res
+    );
+    let width = report
+        .cases
+        .iter()
+        .map(|c| c.case.chars().count())
+        .max()
+        .unwrap_or(4)
+        .max(4);
+    let mut header = format!("{:<width$} {:>10} {:>9}", "case", "test rays", "best");
+    for m in srdh_build::moves::METHODS {
+        header.push_str(&format!(" {m:>8}"));
+    }
+    outln!("{header}  select kept (ms)");
+    for c in &report.cases {
+        let mut line = format!(
+            "{:<width$} {:>10} {:>9}",
+            c.case,
+            c.test_rays,
+            c.best_fixed.name.trim_start_matches("sah-")
+        );
+        for m in &c.methods {
+            line.push_str(&format!(" {:>8.3}", m.ratio));
+        }
+        outln!("{line}  {} ({:.1} ms)", c.selected, c.select_ms);
+    }
+    let worst = |name: &str| {
+        report
+            .cases
+            .iter()
+            .filter(|c| c.test_rays > 0)
+            .flat_map(|c| c.methods.iter().filter(|m| m.name == name))
+            .map(|m| m.ratio)
+            .fold(0.0_f64, f64::max)
+    };
+    outln!(
+        "worst case: srdh {:.3}, refit {:.3}, select {:.3}; select's time includes both {}×{} pre-renders",
+        worst("srdh"),
+        worst("refit"),
+        worst("select"),
+        config.refit_res,
+        config.refit_res
+    );
     Ok(())
 }
