@@ -387,7 +387,9 @@ mod tests {
         assert!(rays.len() > 100);
         let config = BakeConfig::default();
         for tree in [&sah, &srdh] {
-            let (refitted, _) = refit_tree(tree, &rays, &config);
+            let (refitted, kept_fixed) = refit_tree(tree, &rays, &config);
+            // Here the re-choice itself wins, not the fallback below.
+            assert_eq!(kept_fixed, None);
             let cost = cost_per_ray(&refitted, &rays);
             assert_eq!(cost, count(&refitted.view(), &rays).0.cost_per_ray());
             for kernel in Kernel::ALL {
@@ -404,6 +406,37 @@ mod tests {
             // And every answer the same.
             assert_eq!(count(&refitted.view(), &rays).1, count(&tree.view(), &rays).1);
         }
+    }
+
+    /// Most-hit-first is not the best leaf order for every ray set: where
+    /// the input's order under a fixed kernel costs the rays less, the refit
+    /// keeps it, and says so.
+    #[test]
+    fn where_the_re_choice_costs_more_the_cheapest_fixed_order_is_kept() {
+        // One leaf: x and y (stacked, over the same square) and z (beside
+        // them), in the input order x, z, y. Three rays cross x and y, two
+        // cross z: most-hit-first puts x, y, z (3 + 2·3 triangle tests)
+        // where x, z, y takes 3 + 2·2.
+        let square =
+            |x0: f32, depth: f32| Triangle::new([x0, 0.0, depth], [x0 + 1.0, 0.0, depth], [x0, 1.0, depth]);
+        let triangles = vec![square(0.0, 0.0), square(5.0, 2.0), square(0.0, 1.0)];
+        let leaf = srdh_core::Node::leaf([0.0; 3], [6.0, 1.0, 2.0], 0, 3);
+        let bvh = Bvh::new(vec![leaf], triangles, vec![0, 1, 2]).unwrap();
+        let down = |x: f32, y: f32| Ray::new([x, y, 5.0], [0.0, 0.0, -10.0], 0.0, 1.0);
+        let rays = vec![
+            down(0.1, 0.1),
+            down(0.2, 0.1),
+            down(0.1, 0.2),
+            down(5.1, 0.1),
+            down(5.2, 0.1),
+        ];
+        let (refitted, kept) = refit_tree(&bvh, &rays, &BakeConfig::default());
+        assert_eq!(kept, Some(Kernel::LeftFirst));
+        assert_eq!(refitted.source_index(), [0, 1, 2], "the input's leaf order");
+        assert_eq!(cost_per_ray(&refitted, &rays), (5.0 + 3.0 + 2.0 * 2.0) / 5.0);
+        let mut by_hits = bvh.clone();
+        by_hits.order_leaves_by_hits(&AllHits::trace(&bvh, &rays));
+        assert_eq!(cost_per_ray(&by_hits, &rays), (5.0 + 3.0 + 2.0 * 3.0) / 5.0);
     }
 
     /// The kept candidate is the cheapest on the validation rays, its tree
