@@ -277,7 +277,7 @@ fn permutations() -> Vec<u8> {
 ///
 /// `view` must carry the wide tree `wide` came from (validated), whose
 /// order bytes are then replaced by the chosen ones.
-pub(crate) fn choose_orders(view: BvhView<'_>, rays: &[Ray]) -> Vec<[u8; 8]> {
+pub fn choose_orders(view: BvhView<'_>, rays: &[Ray]) -> Vec<[u8; 8]> {
     let wide = view.wide_nodes();
     let mut orders: Vec<[u8; 8]> = wide.iter().map(|n| n.order).collect();
     if wide.is_empty() {

@@ -85,7 +85,7 @@ pub enum BlobError {
         /// [`FORMAT_VERSION`].
         supported: u32,
     },
-    /// The header's byte-order mark is neither [`BYTE_ORDER_MARK`] nor its
+    /// The header's byte-order mark is neither `0x0A0B0C0D` nor its
     /// swap: the header is corrupt.
     BadByteOrderMark {
         /// The word at bytes 12..16, read little-endian.
