@@ -219,7 +219,27 @@ pub enum SceneError {
         /// The offending vertex.
         vertex: [f32; 3],
     },
+    /// A vertex lies beyond ±[`MAX_COORDINATE`]: its differences with
+    /// other points could overflow single precision in the box test.
+    #[error(
+        "{}: triangle {triangle} (counting from 0 in file order) has a vertex {vertex:?} beyond ±{MAX_COORDINATE:e}, where single-precision differences overflow",
+        path.display()
+    )]
+    VertexOutOfRange {
+        /// The OBJ file.
+        path: PathBuf,
+        /// Index of the triangle in the loaded triangle list.
+        triangle: usize,
+        /// The offending vertex.
+        vertex: [f32; 3],
+    },
 }
+
+/// The largest coordinate magnitude a scene's vertices may have: two
+/// points within ±`MAX_COORDINATE` differ by at most `f32::MAX`, so no
+/// vertex − origin difference of the box or triangle test overflows for
+/// rays from within the same range.
+pub const MAX_COORDINATE: f32 = f32::MAX / 2.0;
 
 /// The parsed `scene.toml`: everything but the triangles.
 #[derive(Clone, Debug, PartialEq)]
@@ -653,6 +673,17 @@ pub fn parse_obj(reader: impl BufRead, path: &Path) -> Result<Vec<Triangle>, Sce
                     vertex: v,
                 });
             }
+            if let Some(&v) = triangle
+                .v
+                .iter()
+                .find(|v| v.iter().any(|x| x.abs() > MAX_COORDINATE))
+            {
+                return Err(SceneError::VertexOutOfRange {
+                    path: path.to_owned(),
+                    triangle: triangles.len(),
+                    vertex: v,
+                });
+            }
             triangles.push(triangle);
         }
     }
@@ -1062,6 +1093,23 @@ f -3 -2 -1
             matches!(err, SceneError::NonFiniteVertex { triangle: 1, .. }),
             "{err:?}"
         );
+        // Finite but beyond ±f32::MAX/2, where differences overflow; the
+        // limit itself loads.
+        let err = obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nv -3.4e38 0 0\nf 1 2 3\nf 1 2 4\n");
+        assert!(
+            matches!(
+                err,
+                SceneError::VertexOutOfRange {
+                    triangle: 1,
+                    vertex: [x, 0.0, 0.0],
+                    ..
+                } if x == -3.4e38
+            ),
+            "{err:?}"
+        );
+        assert!(err.to_string().contains("beyond ±1.7014117e38"), "{err}");
+        let limit = format!("v 0 0 0\nv {MAX_COORDINATE:e} 0 0\nv 0 1 0\nf 1 2 3\n");
+        assert!(parse_obj(limit.as_bytes(), Path::new("m.obj")).is_ok());
         // Not UTF-8.
         let err = parse_obj(&b"v 0 0 0\n\xff\n"[..], Path::new("m.obj")).unwrap_err();
         assert!(matches!(err, SceneError::ObjNotUtf8 { line: 2, .. }), "{err:?}");
