@@ -1,13 +1,16 @@
 //! The traced path never allocates: a counting global allocator (this test
 //! binary's own) watches `BvhView::from_bytes`, `BvhView::new`, `occluded`,
-//! `occluded_counted`, `occluded_batch` and `occluded_reference` over
+//! `occluded_counted`, `occluded_counted_wide`, `occluded_batch` and `occluded_reference` over
 //! thousands of rays.
 
 mod support;
 
 use srdh_build::blob::encode_blob;
 use srdh_build::sah::SahConfig;
-use srdh_core::{occluded, occluded_batch, occluded_counted, occluded_reference, BvhView, Kernel, Ray};
+use srdh_core::{
+    occluded, occluded_batch, occluded_counted, occluded_counted_wide, occluded_reference, BvhView, Kernel,
+    Ray,
+};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::hint::black_box;
@@ -100,12 +103,15 @@ fn tracing_a_mapped_blob_does_not_allocate() {
             // Validating the blob (header, checksum, archive, tree) each time.
             let view = BvhView::from_bytes(black_box(&blob)).unwrap();
             assert!(BvhView::from_bytes(black_box(&corrupt)).is_err());
-            let view = BvhView::new(view.nodes(), view.triangles()).unwrap();
+            // The binary tree alone, validated from the mapped arrays.
+            let binary = BvhView::new(view.nodes(), view.triangles()).unwrap();
             for ray in chunk {
+                // The wide tree (what a blob traces) and the binary one.
                 let hit = occluded(&view, black_box(ray));
-                let (counted, stats) = occluded_counted(&view, ray);
-                let (reference, _) = occluded_reference(&view, ray);
-                assert!(hit == counted && hit == reference);
+                let (wide, _) = occluded_counted_wide(&view, ray);
+                let (counted, stats) = occluded_counted(&binary, ray);
+                let (reference, _) = occluded_reference(&binary, ray);
+                assert!(hit == wide && hit == counted && hit == reference && hit == occluded(&binary, ray));
                 hits += usize::from(hit);
                 nodes += stats.nodes;
             }
