@@ -291,6 +291,18 @@ fn sah_stage(triangles: &[Triangle], config: &BakeConfig) -> Result<(Bvh, BakeTi
     Ok((sah, times))
 }
 
+/// Shape a trained tree's wide nodes from its training `rays` as `config`
+/// says ([`WideOpening`], [`WideOrder`]): the last step of every trained
+/// bake. The binary tree and the answers stay as they are.
+pub fn finish_wide(bvh: &mut Bvh, rays: &[Ray], config: &BakeConfig) {
+    if config.wide_opening == WideOpening::Rays {
+        bvh.collapse_by_visits(rays);
+    }
+    if config.wide_order == WideOrder::Rays {
+        bvh.choose_wide_orders(rays);
+    }
+}
+
 /// Stages 2 and 3 on the training `rays`, timed into `times`.
 fn trained_stages(
     triangles: &[Triangle],
@@ -313,12 +325,7 @@ fn trained_stages(
             bvh
         }
     };
-    if config.wide_opening == WideOpening::Rays {
-        bvh.collapse_by_visits(rays);
-    }
-    if config.wide_order == WideOrder::Rays {
-        bvh.choose_wide_orders(rays);
-    }
+    finish_wide(&mut bvh, rays, config);
     times.final_s = start.elapsed().as_secs_f64();
     Ok((bvh, times))
 }

@@ -3,7 +3,7 @@
 //! cost, throughput and bake time side by side.
 
 use crate::allhits::AllHits;
-use crate::bake::{bake_timed, bake_with_rays_timed, srdh_stage, BakeConfig};
+use crate::bake::{bake_timed, bake_with_rays_timed, finish_wide, srdh_stage, BakeConfig};
 use crate::blob::encode_blob;
 use crate::eval::{count, time_interleaved, time_pass, Counts};
 use crate::kernels::oracle_stats;
@@ -205,6 +205,11 @@ pub struct MethodResult {
     pub tris_per_ray: f64,
     /// Nodes plus triangle tests per test ray.
     pub cost_per_ray: f64,
+    /// Wide nodes visited per test ray by the traced (wide) traversal;
+    /// `None` for the bounds, which no blob stores.
+    pub wide_nodes_per_ray: Option<f64>,
+    /// Child boxes tested per test ray in those wide nodes.
+    pub wide_boxes_per_ray: Option<f64>,
     /// One-thread throughput of the blob's traversal, measured side by side
     /// with the other methods; `None` for the bounds that no blob can store
     /// (`sah-random`, `oracle-sah`).
@@ -398,7 +403,18 @@ pub fn run_bench(
         ..BakeConfig::default()
     };
     progress.stage("ordered: kernels for the SAH tree");
-    let (ordered, ordered_s) = timed(|| crate::bake::ordered(&sah, &train, &hits, &bake(KernelSet::All)));
+    // Each trained tree's wide nodes shaped as a bake shapes them.
+    let finished = |mut bvh: Bvh, rays: &[Ray], set: KernelSet| {
+        finish_wide(&mut bvh, rays, &bake(set));
+        bvh
+    };
+    let (ordered, ordered_s) = timed(|| {
+        finished(
+            crate::bake::ordered(&sah, &train, &hits, &bake(KernelSet::All)),
+            &train,
+            KernelSet::All,
+        )
+    });
     stages.ordered_s = ordered_s;
     let preprocessing = sah_s + train_rays_s + all_hits_s;
     candidates.push(Candidate {
@@ -413,6 +429,7 @@ pub fn run_bench(
     let mut kept_sah_tree = KeptSahTree::default();
     let srdh = |rays: &[Ray], hits: &AllHits, set: KernelSet| {
         srdh_stage(&scene.triangles, &sah, rays, hits, &bake(set))
+            .map(|(bvh, choice)| (finished(bvh, rays, set), choice))
     };
     progress.stage("SRDH build (lr kernels)");
     let (lr, srdh_lr_s) = timed(|| srdh(&train, &hits, KernelSet::Lr));
@@ -482,8 +499,13 @@ pub fn run_bench(
             build_s: sah_s + test_hits_s + perfect_s,
         });
         progress.stage("kernel choice on the test rays (perfect information)");
-        let (ordered_perfect, ordered_perfect_s) =
-            timed(|| crate::bake::ordered(&sah, &test_rays, &test_hits, &bake(KernelSet::All)));
+        let (ordered_perfect, ordered_perfect_s) = timed(|| {
+            finished(
+                crate::bake::ordered(&sah, &test_rays, &test_hits, &bake(KernelSet::All)),
+                &test_rays,
+                KernelSet::All,
+            )
+        });
         candidates.push(Candidate {
             name: "ordered-perfect",
             bvh: ordered_perfect,
@@ -565,6 +587,8 @@ fn result(name: &str, counts: &Counts, build_s: f64, bytes: Option<usize>) -> Me
         nodes_per_ray: counts.nodes_per_ray(),
         tris_per_ray: counts.triangles_per_ray(),
         cost_per_ray: counts.cost_per_ray(),
+        wide_nodes_per_ray: bytes.map(|_| counts.wide_nodes_per_ray()),
+        wide_boxes_per_ray: bytes.map(|_| counts.wide_boxes_per_ray()),
         mrays_per_s: None,
         build_s,
         bytes,

@@ -159,24 +159,26 @@ pub fn print_report(report: &BenchReport, trained_on: &TrainedOn<'_>) -> anyhow:
         .unwrap_or(0)
         .max("method".len());
     outln!(
-        "{:<width$} {:>9} {:>9} {:>9} {:>10} {:>8} {:>8} {:>10}",
+        "{:<width$} {:>9} {:>9} {:>9} {:>10} {:>9} {:>8} {:>8} {:>10}",
         "method",
         "nodes/ray",
         "tris/ray",
         "cost/ray",
         "vs best",
+        "wide/ray",
         "Mrays/s",
         "build s",
         "bytes"
     );
     for m in &report.methods {
         outln!(
-            "{:<width$} {:>9.2} {:>9.2} {:>9.2} {:>+9.1}% {:>8} {:>8.3} {:>10}",
+            "{:<width$} {:>9.2} {:>9.2} {:>9.2} {:>+9.1}% {:>9} {:>8} {:>8.3} {:>10}",
             m.name,
             m.nodes_per_ray,
             m.tris_per_ray,
             m.cost_per_ray,
             100.0 * (m.cost_per_ray / best - 1.0),
+            m.wide_nodes_per_ray.map_or("-".to_owned(), |v| format!("{v:.2}")),
             m.mrays_per_s.map_or("-".to_owned(), |v| format!("{v:.2}")),
             m.build_s,
             m.bytes.map_or("-".to_owned(), |b| b.to_string()),
