@@ -14,6 +14,7 @@ pub mod closest;
 pub mod compare;
 pub mod demo;
 pub mod eval;
+pub mod input;
 pub mod kernels;
 pub mod moves;
 pub mod parallel;

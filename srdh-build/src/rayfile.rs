@@ -216,6 +216,7 @@ pub fn read_rays(path: &Path) -> Result<Vec<Ray>, RayFileError> {
         path: path.to_owned(),
         source,
     };
+    crate::input::check_regular_file(path).map_err(read_err)?;
     let mut file = std::fs::File::open(path).map_err(read_err)?;
     let len = file.metadata().map_err(read_err)?.len();
     let mut header = Vec::with_capacity(RAYS_HEADER_LEN);

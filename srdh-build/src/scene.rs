@@ -705,15 +705,7 @@ pub fn load_obj(path: &Path) -> Result<Vec<Triangle>, SceneError> {
         path: path.to_owned(),
         source,
     };
-    // Look first: opening a FIFO would block, and reading a directory fails
-    // as "read error" at line 1.
-    let meta = std::fs::metadata(path).map_err(read_err)?;
-    if meta.is_dir() {
-        return Err(read_err(io::Error::other("it is a directory, not a file")));
-    }
-    if !meta.is_file() {
-        return Err(read_err(io::Error::other("not a regular file")));
-    }
+    crate::input::check_regular_file(path).map_err(read_err)?;
     let file = std::fs::File::open(path).map_err(read_err)?;
     parse_obj(BufReader::with_capacity(1 << 20, file), path)
 }
@@ -726,10 +718,12 @@ impl Scene {
     /// [`SceneError::Read`] when the file cannot be read, and everything
     /// [`SceneDescription::parse`] and [`load_obj`] report.
     pub fn load(path: &Path) -> Result<Scene, SceneError> {
-        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Read {
+        let read_err = |source| SceneError::Read {
             path: path.to_owned(),
             source,
-        })?;
+        };
+        crate::input::check_regular_file(path).map_err(read_err)?;
+        let text = std::fs::read_to_string(path).map_err(read_err)?;
         let description = SceneDescription::parse(&text, path)?;
         Scene::with_mesh_file(description, path.parent().unwrap_or(Path::new("")))
     }

@@ -219,14 +219,7 @@ fn same_file(a: &Path, b: &Path) -> bool {
 /// Check, before reading, that `path` is a regular file: opening a FIFO
 /// would block, and reading a directory fails unhelpfully.
 pub fn check_input(path: &Path) -> anyhow::Result<()> {
-    let meta = std::fs::metadata(path).with_context(|| format!("cannot open {}", path.display()))?;
-    if meta.is_dir() {
-        bail!("cannot read {}: it is a directory, not a file", path.display());
-    }
-    if !meta.is_file() {
-        bail!("cannot read {}: not a regular file", path.display());
-    }
-    Ok(())
+    srdh_build::input::check_regular_file(path).with_context(|| format!("cannot read {}", path.display()))
 }
 
 /// Write `report` as pretty JSON to `path`, whole or not at all.
