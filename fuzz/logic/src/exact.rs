@@ -17,7 +17,9 @@ pub enum Exact {
     /// It passes within [`EDGE_MARGIN`] of an edge or [`T_MARGIN`] of an
     /// end, or the triangle is degenerate: rounding may decide either way.
     /// Or a vertex − origin difference exceeds `f32::MAX`, where the box test
-    /// overflows and may lose the hit (f32's limit, in the README's Limits).
+    /// overflows and may lose the hit, or a direction component is
+    /// subnormal, which the tests take as zero (f32's limits, in the
+    /// README's Limits).
     Near,
 }
 
@@ -94,6 +96,12 @@ pub fn segment_meets_triangle(triangle: &Triangle, ray: &Ray) -> Exact {
         .flat_map(|vertex| (0..3).map(move |k| (f64::from(vertex[k]) - ow[k]).abs()))
         .fold(0.0, f64::max);
     if m > f64::from(f32::MAX) {
+        return Exact::Near;
+    }
+    // A subnormal direction component's `1/d` overflows f32: the box and
+    // triangle tests take it as zero (the README's Limits), which moves the
+    // segment once `t` is large enough to make it count.
+    if ray.dir.iter().any(|d| d.is_subnormal()) {
         return Exact::Near;
     }
     let [a, b, c] = triangle.v.map(point);
