@@ -388,11 +388,6 @@ mod tests {
     use super::*;
     use crate::procedural::city;
 
-    struct Silent;
-    impl Progress for Silent {
-        fn stage(&mut self, _: &str) {}
-    }
-
     /// Every case the suite names, each a change of the setup alone.
     #[test]
     fn the_cases_change_only_the_camera_or_the_lights() {
@@ -452,7 +447,7 @@ mod tests {
         };
         // Only the times may differ.
         let run = || {
-            let mut report = run_moves(&scene, "city", &config, &mut Silent).unwrap();
+            let mut report = run_moves(&scene, "city", &config, &mut ()).unwrap();
             for c in &mut report.cases {
                 assert!(c.select_ms > 0.0);
                 c.select_ms = 0.0;

@@ -155,11 +155,6 @@ mod tests {
     use crate::bench::run_bench;
     use crate::procedural::city;
 
-    struct Silent;
-    impl Progress for Silent {
-        fn stage(&mut self, _: &str) {}
-    }
-
     #[test]
     fn each_training_set_is_the_bench_of_that_size_and_the_summary_is_theirs() {
         let scene = city(3000, 1);
@@ -170,7 +165,7 @@ mod tests {
             ..BenchConfig::default()
         };
         let sizes = [4, 6, 8];
-        let report = run_stability(&scene, "city", &config, &sizes, &mut Silent).unwrap();
+        let report = run_stability(&scene, "city", &config, &sizes, &mut ()).unwrap();
         assert_eq!(report.training_sets.len(), 3);
         assert_eq!(report.methods.len(), TRAINED_METHODS.len());
         for (i, &train_res) in sizes.iter().enumerate() {
@@ -181,7 +176,7 @@ mod tests {
                     train_res,
                     ..config.clone()
                 },
-                &mut Silent,
+                &mut (),
             )
             .unwrap();
             assert_eq!(report.training_sets[i].train_rays, alone.train_rays);
@@ -205,7 +200,7 @@ mod tests {
             );
             assert!((m.spread_points - (hi - lo)).abs() < 1e-9);
         }
-        assert!(run_stability(&scene, "city", &config, &[], &mut Silent).is_err());
+        assert!(run_stability(&scene, "city", &config, &[], &mut ()).is_err());
         // Different pixel samples make different training sets.
         let rays: Vec<usize> = report.training_sets.iter().map(|t| t.train_rays).collect();
         assert!(rays.windows(2).all(|w| w[0] < w[1]), "{rays:?}");
