@@ -20,12 +20,7 @@ pub fn occluded_batch_par(
     rays: &[Ray],
     answers: &mut [bool],
 ) -> Result<(), BatchLengthMismatch> {
-    if rays.len() != answers.len() {
-        return Err(BatchLengthMismatch {
-            rays: rays.len(),
-            answers: answers.len(),
-        });
-    }
+    BatchLengthMismatch::check(rays, answers)?;
     trace_par(rays, answers, |ray| occluded(bvh, ray));
     Ok(())
 }

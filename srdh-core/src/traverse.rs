@@ -244,6 +244,24 @@ impl fmt::Display for BatchLengthMismatch {
 
 impl core::error::Error for BatchLengthMismatch {}
 
+impl BatchLengthMismatch {
+    /// `Ok` when there is one answer slot per ray: what every batch call
+    /// checks before it writes anything.
+    ///
+    /// # Errors
+    /// [`BatchLengthMismatch`] naming both lengths.
+    pub fn check(rays: &[Ray], answers: &[bool]) -> Result<(), BatchLengthMismatch> {
+        if rays.len() == answers.len() {
+            Ok(())
+        } else {
+            Err(BatchLengthMismatch {
+                rays: rays.len(),
+                answers: answers.len(),
+            })
+        }
+    }
+}
+
 /// Trace every ray of `rays`, writing `answers[i] = occluded(bvh, &rays[i])`.
 ///
 /// # Errors
@@ -254,12 +272,7 @@ pub fn occluded_batch(
     rays: &[Ray],
     answers: &mut [bool],
 ) -> Result<(), BatchLengthMismatch> {
-    if rays.len() != answers.len() {
-        return Err(BatchLengthMismatch {
-            rays: rays.len(),
-            answers: answers.len(),
-        });
-    }
+    BatchLengthMismatch::check(rays, answers)?;
     for (ray, answer) in rays.iter().zip(answers) {
         *answer = occluded(bvh, ray);
     }
