@@ -194,11 +194,15 @@ impl Bvh {
         triangles: Vec<Triangle>,
         source_index: Vec<u32>,
     ) -> Result<Bvh, BvhError> {
-        // `collapse` takes a valid binary tree: checked first.
-        BvhView::new(&nodes, &triangles)?;
+        // `collapse` takes a valid binary tree: checked first, once.
+        let binary = BvhView::new(&nodes, &triangles)?;
+        let depth = binary.depth();
         let wide = crate::wide::collapse(&nodes, &triangles, Opening::Area).unwrap_or_default();
-        let view = Bvh::checked_view(&nodes, &triangles, &wide)?;
-        let (depth, wide_depth) = (view.depth(), view.wide_depth());
+        let wide_depth = if wide.is_empty() {
+            0
+        } else {
+            binary.and_wide(&wide)?.wide_depth()
+        };
         Ok(Bvh {
             nodes,
             triangles,
@@ -210,31 +214,21 @@ impl Bvh {
         })
     }
 
-    /// The view of both trees, checked; of the binary one alone where the
-    /// tree had no wide form ([`crate::wide::collapse`]).
-    fn checked_view<'a>(
-        nodes: &'a [Node],
-        triangles: &'a [Triangle],
-        wide: &'a [WideNode],
-    ) -> Result<BvhView<'a>, TreeError> {
-        if wide.is_empty() {
-            BvhView::new(nodes, triangles)
-        } else {
-            BvhView::with_wide(nodes, triangles, wide)
-        }
-    }
-
-    /// Collapse the binary tree again, after its kernels changed: the wide
-    /// tree's shape is the same, its order tables follow the kernels.
+    /// Collapse the binary tree again, after its kernels or leaf orders
+    /// changed: the same openings (by area, or by the stored visits), order
+    /// tables that follow the kernels.
     fn recollapse(&mut self) {
         let opening = match &self.visits {
             Some(visits) => Opening::Visits(visits),
             None => Opening::Area,
         };
         self.wide = crate::wide::collapse(&self.nodes, &self.triangles, opening).unwrap_or_default();
-        let view = Bvh::checked_view(&self.nodes, &self.triangles, &self.wide);
-        debug_assert!(view.is_ok());
-        self.wide_depth = view.map_or(0, |v| v.wide_depth());
+        self.wide_depth = crate::wide::depth(&self.wide);
+        debug_assert!(
+            self.wide.is_empty()
+                || BvhView::with_wide(&self.nodes, &self.triangles, &self.wide)
+                    .is_ok_and(|v| v.wide_depth() == self.wide_depth)
+        );
     }
 
     /// Collapse the binary tree again, each wide node opening the children

@@ -95,6 +95,23 @@ pub const fn fewest_wide_nodes(leaves: usize) -> usize {
     }
 }
 
+/// Levels of a wide tree in preorder (0 when empty): children come after
+/// their parent, so one reverse sweep sees every child's depth first.
+#[must_use]
+pub fn depth(wide: &[WideNode]) -> u32 {
+    let mut depths = vec![0u32; wide.len()];
+    for n in (0..wide.len()).rev() {
+        let node = &wide[n];
+        let below = (0..usize::from(node.arity))
+            .filter(|&s| node.slot_count(s) == 0)
+            .filter_map(|s| depths.get(node.slot_index(s) as usize).copied())
+            .max()
+            .unwrap_or(0);
+        depths[n] = below + 1;
+    }
+    depths.first().copied().unwrap_or(0)
+}
+
 /// Half the surface area of a binary node's box: which child to open next.
 fn half_area(node: &Node) -> f32 {
     Aabb {
@@ -422,6 +439,7 @@ mod tests {
         let view = bvh.view();
         let checked = BvhView::with_wide(view.nodes(), view.triangles(), view.wide_nodes()).unwrap();
         assert_eq!(checked.wide_depth(), view.wide_depth());
+        assert_eq!(depth(view.wide_nodes()), view.wide_depth());
         assert_ne!(view.wide_nodes(), by_area.wide_nodes(), "another shape");
         let steps = |bvh: &crate::tree::Bvh, rays: &[Ray]| -> u64 {
             rays.iter()

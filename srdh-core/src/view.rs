@@ -252,14 +252,22 @@ impl<'a> BvhView<'a> {
         triangles: &'a [Triangle],
         wide: &'a [WideNode],
     ) -> Result<BvhView<'a>, TreeError> {
-        let depth = validate(nodes, triangles)?;
-        let wide_depth = wide::validate(wide, triangles)?;
+        BvhView::new(nodes, triangles)?.and_wide(wide)
+    }
+
+    /// This view with `wide` as its wide tree, whose invariants (those
+    /// [`BvhView::with_wide`] lists) are checked against the view's
+    /// triangles; the binary tree, checked when this view was made, is not
+    /// checked again.
+    ///
+    /// # Errors
+    /// The first broken invariant of the wide tree, as [`TreeError::Wide`].
+    pub fn and_wide(self, wide: &'a [WideNode]) -> Result<BvhView<'a>, TreeError> {
+        let wide_depth = wide::validate(wide, self.triangles)?;
         Ok(BvhView {
-            nodes,
-            triangles,
-            depth,
             wide,
             wide_depth,
+            ..self
         })
     }
 
@@ -276,13 +284,8 @@ impl<'a> BvhView<'a> {
         triangles: &'a [Triangle],
         depth: u32,
     ) -> BvhView<'a> {
-        BvhView {
-            nodes,
-            triangles,
-            depth,
-            wide: &[],
-            wide_depth: 0,
-        }
+        // SAFETY: the caller's promise; an empty wide array is always valid.
+        unsafe { BvhView::with_wide_unchecked(nodes, triangles, depth, &[], 0) }
     }
 
     /// [`BvhView::new_unchecked`] with a wide tree, checking nothing.
