@@ -29,8 +29,14 @@ fn fix_checksum(blob: &mut [u8]) {
 
 /// A small tree: a few triangles, several leaves, mixed kernels.
 fn small_bvh() -> Bvh {
-    let mut rng = Rng::new(5);
-    let triangles = random_soup(&mut rng, 7, 4.0);
+    soup_bvh(5, 7)
+}
+
+/// A tree over `count` random triangles (seed `seed`), leaves of at most
+/// two, mixed kernels.
+fn soup_bvh(seed: u64, count: usize) -> Bvh {
+    let mut rng = Rng::new(seed);
+    let triangles = random_soup(&mut rng, count, 4.0);
     let mut bvh = build(
         &triangles,
         &SahConfig {
@@ -395,16 +401,7 @@ fn invalid_trees_inside_valid_archives_are_rejected() {
 
 #[test]
 fn invalid_wide_trees_inside_valid_archives_are_rejected() {
-    let mut rng = Rng::new(6);
-    let triangles = random_soup(&mut rng, 40, 4.0);
-    let mut bvh = build(
-        &triangles,
-        &SahConfig {
-            max_leaf_size: 2,
-            ..SahConfig::default()
-        },
-    );
-    bvh.set_kernels(|i, _| Kernel::ALL[i % 4]);
+    let bvh = soup_bvh(6, 40);
     let blob = encode_blob(bvh.view()).unwrap();
     let wide = bvh.wide_nodes();
     assert!(wide.len() >= 3, "{}", wide.len());
