@@ -2,7 +2,6 @@
 //! the benchmark composes stage by stage.
 
 use crate::allhits::AllHits;
-use crate::eval::count;
 use crate::kernels::{choose_kernels, Costs};
 use crate::raygen::shadow_rays;
 use crate::sah::{build_sah, BuildError};
@@ -10,7 +9,8 @@ use crate::scene::Scene;
 use crate::srdh::{build_srdh_reported, Fallback, KernelSet, SrdhConfig, TopChoice, TopKernels};
 use crate::tree::Bvh;
 use crate::wide::{WideOpening, WideOrder};
-use srdh_core::{Ray, Triangle};
+use rayon::prelude::*;
+use srdh_core::{occluded_counted, Ray, Triangle};
 use std::time::Instant;
 
 /// How a blob's tree and kernels are made.
@@ -172,9 +172,17 @@ fn restructured(
 /// the traversal's counts equal (the kernels' tests check it), so the rays
 /// are traced rather than the model solved, for a fraction of the time.
 fn training_cost(bvh: &Bvh, rays: &[Ray], config: &BakeConfig) -> f64 {
-    let (counts, _) = count(&bvh.view(), rays);
+    // The binary traversal's counts alone: the wide tree is not priced.
+    let view = bvh.view();
+    let (nodes, triangles) = rays
+        .par_iter()
+        .map(|ray| {
+            let stats = occluded_counted(&view, ray).1;
+            (stats.nodes, stats.triangles)
+        })
+        .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
     let costs = config.costs();
-    costs.box_test * counts.stats.nodes as f64 + costs.triangle_test * counts.stats.triangles as f64
+    costs.box_test * nodes as f64 + costs.triangle_test * triangles as f64
 }
 
 /// Wall-clock seconds of each stage of a bake; zero for stages the method
