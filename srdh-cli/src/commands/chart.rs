@@ -2,11 +2,44 @@
 //! against what it saves at trace time, and `srdh stability --chart`, how the
 //! trained methods move between training sets.
 
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use srdh_build::bench::BenchReport;
 use srdh_build::moves::MovesReport;
 use srdh_build::stability::StabilityReport;
 use std::path::Path;
+
+/// A chart of `f64` against `f64`, drawn into an SVG string.
+type SvgChart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// One method's line through `points`, each point marked by a circle of
+/// `radius`, with its legend entry.
+fn draw_method(
+    chart: &mut SvgChart<'_, '_>,
+    points: &[(f64, f64)],
+    color: RGBColor,
+    radius: i32,
+    label: String,
+) -> anyhow::Result<()> {
+    let style = color.stroke_width(2);
+    chart
+        .draw_series(LineSeries::new(points.iter().copied(), style))?
+        .label(label)
+        .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], style));
+    chart.draw_series(points.iter().map(|&p| Circle::new(p, radius, color.filled())))?;
+    Ok(())
+}
+
+/// The legend in the upper right, on a translucent white box.
+fn draw_legend<'a, 'b: 'a>(chart: &mut SvgChart<'a, 'b>) -> anyhow::Result<()> {
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK.mix(0.3))
+        .draw()?;
+    Ok(())
+}
 
 /// One point per method that makes a blob: preprocessing seconds (x) against
 /// box + triangle tests per test ray (y), labelled with the measured Mrays/s.
@@ -148,22 +181,13 @@ pub fn write_stability_chart(report: &StabilityReport, path: &Path) -> anyhow::R
                 .copied()
                 .zip(m.vs_best_percent.iter().copied())
                 .collect();
-            let style = color.stroke_width(2);
-            chart
-                .draw_series(LineSeries::new(points.iter().copied(), style))?
-                .label(format!(
-                    "{}: mean {:+.1}%, spread {:.1} points",
-                    m.name, m.mean_vs_best_percent, m.spread_points
-                ))
-                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], style));
-            chart.draw_series(points.iter().map(|&p| Circle::new(p, 4, color.filled())))?;
+            let label = format!(
+                "{}: mean {:+.1}%, spread {:.1} points",
+                m.name, m.mean_vs_best_percent, m.spread_points
+            );
+            draw_method(&mut chart, &points, *color, 4, label)?;
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK.mix(0.3))
-            .draw()?;
+        draw_legend(&mut chart)?;
         root.present()?;
     }
     super::write_text(path, &svg)
@@ -235,19 +259,9 @@ pub fn write_moves_chart(report: &MovesReport, path: &Path) -> anyhow::Result<()
                 .enumerate()
                 .filter_map(|(i, c)| c.methods.get(k).map(|m| (i as f64, m.ratio)))
                 .collect();
-            let style = color.stroke_width(2);
-            chart
-                .draw_series(LineSeries::new(points.iter().copied(), style))?
-                .label(*name)
-                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], style));
-            chart.draw_series(points.iter().map(|&p| Circle::new(p, 3, color.filled())))?;
+            draw_method(&mut chart, &points, color, 3, (*name).to_owned())?;
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK.mix(0.3))
-            .draw()?;
+        draw_legend(&mut chart)?;
         root.present()?;
     }
     super::write_text(path, &svg)
