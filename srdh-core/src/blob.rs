@@ -18,13 +18,16 @@
 //! `&[WideNode]`, `&[Node]` and `&[Triangle]`. The payload holds, in this
 //! order: the wide nodes (128 bytes each: first, so that with the 64-byte
 //! header and a blob on a [`BLOB_ALIGN`] boundary each fills exactly two
-//! cache lines), the binary nodes (32 bytes), the triangles (36 bytes) and
-//! the 32-byte root ([`ArchivedBvh`]), with no padding between them.
+//! cache lines), the binary nodes (32 bytes), the triangles (36 bytes), the
+//! primitive ids (a `u32` per triangle, or none), the provenance (UTF-8
+//! text, see [`BvhView::provenance`]), zero to three bytes of padding and
+//! the 48-byte root ([`ArchivedBvh`]).
 //!
-//! Version 2 added the wide tree; a version 1 blob is refused with
-//! [`BlobError::UnsupportedVersion`], whose message says to bake it again.
-//! A blob must start at a multiple of [`BLOB_ALIGN`] (64) bytes (`mmap`
-//! gives page alignment; a `Vec<u8>` does not promise it).
+//! Version 3 added the primitive ids, the provenance and each wide node's
+//! binary node; version 2 added the wide tree. An older blob is refused
+//! with [`BlobError::UnsupportedVersion`], whose message says to bake it
+//! again. A blob must start at a multiple of [`BLOB_ALIGN`] (64) bytes
+//! (`mmap` gives page alignment; a `Vec<u8>` does not promise it).
 
 use crate::view::{BvhView, TreeError};
 use crate::{Node, Triangle, WideNode};
@@ -42,7 +45,7 @@ compile_error!("srdh blobs are little-endian and mapped in place: big-endian tar
 /// The first eight bytes of every blob.
 pub const MAGIC: [u8; 8] = *b"SRDHBVH\0";
 /// The blob format this crate reads and writes.
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 /// Bytes before the payload.
 pub const HEADER_LEN: usize = 64;
 /// Required alignment of a blob's first byte.
@@ -119,6 +122,11 @@ pub enum BlobError {
         /// Depth of the wide tree.
         actual: u32,
     },
+    /// The provenance is not UTF-8 text.
+    ProvenanceNotText {
+        /// Bytes of valid UTF-8 before the first bad one.
+        valid_up_to: usize,
+    },
 }
 
 impl fmt::Display for BlobError {
@@ -161,6 +169,10 @@ impl fmt::Display for BlobError {
             BlobError::WideDepthMismatch { stored, actual } => {
                 write!(f, "archive says wide depth {stored}, the wide tree has depth {actual}")
             }
+            BlobError::ProvenanceNotText { valid_up_to } => write!(
+                f,
+                "the blob's provenance is not UTF-8 text (a bad byte after {valid_up_to} good ones)"
+            ),
         }
     }
 }
@@ -230,6 +242,10 @@ pub struct ArchivedBvh {
     pub nodes: ArchivedVec<Node>,
     /// Triangles in leaf order.
     pub triangles: ArchivedVec<Triangle>,
+    /// The primitive id of each triangle, or none.
+    pub ids: ArchivedVec<rkyv::Archived<u32>>,
+    /// How the blob was baked: UTF-8 `key: value` lines.
+    pub provenance: ArchivedVec<u8>,
     /// Levels of the tree, checked against the tree on load.
     pub depth: rkyv::Archived<u32>,
     /// Levels of the wide tree, checked against it on load.
@@ -254,22 +270,57 @@ impl<'a> From<BvhView<'a>> for BvhSource<'a> {
 /// reach 2 GiB.
 pub const MAX_PAYLOAD_LEN: u64 = i32::MAX as u64;
 
-/// Bytes of the archive root: three `ArchivedVec`s (offset and length each)
+/// Bytes of the archive root: five `ArchivedVec`s (offset and length each)
 /// and the two depths.
-const ROOT_LEN: u64 = 32;
+const ROOT_LEN: u64 = 48;
 
-/// Payload bytes of a tree of `wide` wide nodes, `nodes` nodes and
-/// `triangles` triangles: the wide array (128 bytes each) at the start,
-/// whose alignment of 16 it keeps, the node array (32 bytes each), the
-/// triangle array (36 bytes each) and the 32-byte root, each 4-byte aligned
-/// after the last: no padding anywhere.
-#[must_use]
-pub const fn payload_len(wide: usize, nodes: usize, triangles: usize) -> u64 {
-    (wide as u64)
-        .saturating_mul(core::mem::size_of::<WideNode>() as u64)
-        .saturating_add((nodes as u64).saturating_mul(core::mem::size_of::<Node>() as u64))
-        .saturating_add((triangles as u64).saturating_mul(core::mem::size_of::<Triangle>() as u64))
-        .saturating_add(ROOT_LEN)
+/// What sets a payload's length: how many of each element it holds.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct PayloadCounts {
+    /// Wide nodes.
+    pub wide: usize,
+    /// Binary nodes.
+    pub nodes: usize,
+    /// Triangles.
+    pub triangles: usize,
+    /// Primitive ids (the triangles' count, or 0).
+    pub ids: usize,
+    /// Bytes of provenance text.
+    pub provenance: usize,
+}
+
+impl PayloadCounts {
+    /// The counts of `view`'s blob.
+    #[must_use]
+    pub const fn of(view: &BvhView<'_>) -> PayloadCounts {
+        PayloadCounts {
+            wide: view.wide_nodes().len(),
+            nodes: view.nodes().len(),
+            triangles: view.triangles().len(),
+            ids: view.ids().len(),
+            provenance: view.provenance().len(),
+        }
+    }
+
+    /// Payload bytes: the wide array (128 bytes each) at the start, whose
+    /// alignment of 16 it keeps, the node array (32 bytes each), the
+    /// triangle array (36 bytes each) and the ids (4 bytes each), each
+    /// 4-byte aligned after the last; then the provenance's bytes, padding
+    /// to 4 and the 48-byte root. Saturates rather than wrapping.
+    #[must_use]
+    pub const fn payload_len(&self) -> u64 {
+        size(self.wide, core::mem::size_of::<WideNode>())
+            .saturating_add(size(self.nodes, core::mem::size_of::<Node>()))
+            .saturating_add(size(self.triangles, core::mem::size_of::<Triangle>()))
+            .saturating_add(size(self.ids, 4))
+            .saturating_add((self.provenance as u64).saturating_add(3) / 4 * 4)
+            .saturating_add(ROOT_LEN)
+    }
+}
+
+/// `count` elements of `bytes` each, saturating.
+const fn size(count: usize, bytes: usize) -> u64 {
+    (count as u64).saturating_mul(bytes as u64)
 }
 
 /// [`BvhSource`] was asked to serialise a tree whose payload exceeds
@@ -297,6 +348,8 @@ pub struct BvhResolver {
     wide: VecResolver,
     nodes: VecResolver,
     triangles: VecResolver,
+    ids: VecResolver,
+    provenance: VecResolver,
 }
 
 impl Archive for BvhSource<'_> {
@@ -304,10 +357,12 @@ impl Archive for BvhSource<'_> {
     type Resolver = BvhResolver;
 
     fn resolve(&self, resolver: BvhResolver, out: Place<ArchivedBvh>) {
-        rkyv::munge::munge!(let ArchivedBvh { wide, nodes, triangles, depth, wide_depth } = out);
+        rkyv::munge::munge!(let ArchivedBvh { wide, nodes, triangles, ids, provenance, depth, wide_depth } = out);
         ArchivedVec::resolve_from_slice(self.view.nodes(), resolver.nodes, nodes);
         ArchivedVec::resolve_from_slice(self.view.triangles(), resolver.triangles, triangles);
         ArchivedVec::resolve_from_slice(self.view.wide_nodes(), resolver.wide, wide);
+        ArchivedVec::resolve_from_slice(self.view.ids(), resolver.ids, ids);
+        ArchivedVec::resolve_from_slice(self.view.provenance().as_bytes(), resolver.provenance, provenance);
         self.view.depth().resolve((), depth);
         self.view.wide_depth().resolve((), wide_depth);
     }
@@ -322,7 +377,7 @@ where
     /// format's size, and the serializer's own errors.
     fn serialize(&self, serializer: &mut S) -> Result<BvhResolver, S::Error> {
         let v = &self.view;
-        let len = payload_len(v.wide_nodes().len(), v.nodes().len(), v.triangles().len());
+        let len = PayloadCounts::of(v).payload_len();
         if len > MAX_PAYLOAD_LEN {
             return Err(S::Error::new(PayloadTooLarge { len }));
         }
@@ -331,6 +386,8 @@ where
             wide: ArchivedVec::serialize_from_slice(v.wide_nodes(), serializer)?,
             nodes: ArchivedVec::serialize_from_slice(v.nodes(), serializer)?,
             triangles: ArchivedVec::serialize_from_slice(v.triangles(), serializer)?,
+            ids: ArchivedVec::serialize_from_slice(v.ids(), serializer)?,
+            provenance: ArchivedVec::serialize_from_slice(v.provenance().as_bytes(), serializer)?,
         })
     }
 }
@@ -427,11 +484,20 @@ impl<'a> BvhView<'a> {
         let payload = payload(bytes)?;
         let archived =
             rkyv::api::low::access::<ArchivedBvh, Failure>(payload).map_err(|_| BlobError::InvalidArchive)?;
-        let view = BvhView::with_wide(
+        let provenance = core::str::from_utf8(archived.provenance.as_slice()).map_err(|e| {
+            BlobError::ProvenanceNotText {
+                valid_up_to: e.valid_up_to(),
+            }
+        })?;
+        let mut view = BvhView::with_wide(
             archived.nodes.as_slice(),
             archived.triangles.as_slice(),
             archived.wide.as_slice(),
-        )?;
+        )?
+        .with_provenance(provenance);
+        if !archived.ids.is_empty() {
+            view = view.with_ids(ids_of(archived))?;
+        }
         if view.depth() != archived.depth.to_native() {
             return Err(BlobError::DepthMismatch {
                 stored: archived.depth.to_native(),
@@ -447,8 +513,9 @@ impl<'a> BvhView<'a> {
         Ok(view)
     }
 
-    /// View a trusted blob in place, checking nothing but the header's length
-    /// fields (no checksum, no archive validation, no tree invariants).
+    /// View a trusted blob in place, checking only that the buffer is at
+    /// least a header long (not the header's fields, the checksum, the
+    /// archive or the tree invariants).
     ///
     /// # Safety
     /// `bytes` must be a blob that [`BvhView::from_bytes`] accepts, for example
@@ -470,10 +537,28 @@ impl<'a> BvhView<'a> {
         let archived = unsafe { rkyv::api::access_unchecked::<ArchivedBvh>(payload) };
         let (nodes, triangles) = (archived.nodes.as_slice(), archived.triangles.as_slice());
         let (depth, wide_depth) = (archived.depth.to_native(), archived.wide_depth.to_native());
+        // SAFETY: the caller promises a blob `from_bytes` accepts, whose
+        // provenance is UTF-8.
+        let provenance = unsafe { core::str::from_utf8_unchecked(archived.provenance.as_slice()) };
         // SAFETY: the caller promises the tree invariants hold, the stored
-        // depths among them.
+        // depths among them, and one id per triangle or none.
         Ok(unsafe {
             BvhView::with_wide_unchecked(nodes, triangles, depth, archived.wide.as_slice(), wide_depth)
+                .with_ids_unchecked(ids_of(archived))
+                .with_provenance(provenance)
         })
     }
+}
+
+const _: () = assert!(core::mem::size_of::<rkyv::Archived<u32>>() == 4);
+const _: () = assert!(core::mem::align_of::<rkyv::Archived<u32>>() == 4);
+
+/// The archive's ids as native `u32`s.
+fn ids_of(archived: &ArchivedBvh) -> &[u32] {
+    let ids = archived.ids.as_slice();
+    // SAFETY: `Archived<u32>` is rend's `u32_le`, a `#[repr(C, align(4))]`
+    // wrapper of one little-endian `u32` (size and alignment asserted
+    // above); on the little-endian targets this crate builds for, its bytes
+    // are the native `u32`'s, and every bit pattern is a valid `u32`.
+    unsafe { core::slice::from_raw_parts(ids.as_ptr().cast::<u32>(), ids.len()) }
 }

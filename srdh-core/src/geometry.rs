@@ -36,6 +36,13 @@ impl Ray {
         }
     }
 
+    /// [`Ray::new`] from glam vectors.
+    #[inline]
+    #[must_use]
+    pub const fn from_vec3(origin: Vec3, dir: Vec3, tmin: f32, tmax: f32) -> Ray {
+        Ray::new(origin.to_array(), dir.to_array(), tmin, tmax)
+    }
+
     /// Whether the ray describes a non-empty segment that can be traced.
     ///
     /// A ray is *degenerate*, and never occluded, when its origin or direction
@@ -61,12 +68,40 @@ pub struct Triangle {
 
 const _: () = assert!(core::mem::size_of::<Triangle>() == 36);
 
+impl From<[Vec3; 3]> for Triangle {
+    #[inline]
+    fn from([v0, v1, v2]: [Vec3; 3]) -> Triangle {
+        Triangle::from_vec3(v0, v1, v2)
+    }
+}
+
+impl From<Triangle> for [Vec3; 3] {
+    #[inline]
+    fn from(triangle: Triangle) -> [Vec3; 3] {
+        triangle.vertices()
+    }
+}
+
 impl Triangle {
     /// A triangle from its three vertices.
     #[inline]
     #[must_use]
     pub const fn new(v0: [f32; 3], v1: [f32; 3], v2: [f32; 3]) -> Triangle {
         Triangle { v: [v0, v1, v2] }
+    }
+
+    /// [`Triangle::new`] from glam vectors.
+    #[inline]
+    #[must_use]
+    pub const fn from_vec3(v0: Vec3, v1: Vec3, v2: Vec3) -> Triangle {
+        Triangle::new(v0.to_array(), v1.to_array(), v2.to_array())
+    }
+
+    /// The vertices as glam vectors.
+    #[inline]
+    #[must_use]
+    pub fn vertices(&self) -> [Vec3; 3] {
+        self.v.map(Vec3::from_array)
     }
 
     /// Componentwise minimum of the vertices.
@@ -90,6 +125,27 @@ impl Triangle {
     #[must_use]
     pub fn is_finite(&self) -> bool {
         self.v.iter().flatten().all(|x| x.is_finite())
+    }
+
+    /// Twice the triangle's area, `|(v1 − v0) × (v2 − v0)|`: the tie-break
+    /// of a leaf's triangle order (the larger first), one formula for the
+    /// builder and the run-time refit so that both order a leaf alike. The
+    /// square root is glam's (libm's `sqrtf`), correctly rounded as
+    /// `f32::sqrt` is; an overflowed cross product's NaN is returned as it
+    /// is, as the CPU's square root returns it (libm's may flip its sign,
+    /// which the leaf order, by `total_cmp`, would see).
+    #[inline]
+    #[must_use]
+    pub fn doubled_area(&self) -> f32 {
+        let [a, b, c] = self.v.map(Vec3::from_array);
+        let cross = (b - a).cross(c - a);
+        let squared = cross.length_squared();
+        if squared.is_nan() {
+            squared
+        } else {
+            // The square root of `squared`: `length` takes the same sum.
+            cross.length()
+        }
     }
 
     /// The hit parameter `t` of `ray` on this triangle within
@@ -163,6 +219,75 @@ impl Triangle {
         (t >= f64::from(ray.tmin) && t <= f64::from(ray.tmax) && ray.hits_box(&self.min(), &self.max()))
             .then_some(t as f32)
     }
+
+    /// [`Triangle::intersect`] with the hit's barycentric coordinates: the
+    /// same hits, the same `t`, and the `u`, `v` of the edge functions that
+    /// test decided with (see [`TriangleHit`]), computed again for the hit
+    /// only, so that the test itself stays as it is.
+    #[inline]
+    #[must_use]
+    pub fn intersect_hit(&self, ray: &PreparedRay) -> Option<TriangleHit> {
+        let t = self.intersect(ray)?;
+        Some(TriangleHit::from_edges(t, self.edge_functions(ray)))
+    }
+
+    /// The edge functions of [`Triangle::intersect`] for `ray`, the weights
+    /// of vertices 0, 1 and 2: its single-precision arithmetic, step for
+    /// step, and where that gives a zero or a non-finite value, its
+    /// double-precision values (`edge_functions_wide`), as the test
+    /// decides.
+    fn edge_functions(&self, ray: &PreparedRay) -> [f64; 3] {
+        let s = &ray.shear;
+        let o = ray.origin();
+        let [a, b, c] = s.frame.permute(self.v.map(|p| Vec3A::from_array(p) - o));
+        let shear = |v: Vec3A| v - s.scale * Vec3A::splat(v.z);
+        let (a, b, c) = (shear(a), shear(b), shear(c));
+        let edges = [
+            c.x * b.y - c.y * b.x,
+            a.x * c.y - a.y * c.x,
+            b.x * a.y - b.y * a.x,
+        ];
+        if edges.iter().all(|e| e.is_finite() && *e != 0.0) {
+            edges.map(f64::from)
+        } else {
+            edge_functions_wide(s, o, &self.v, [a, b, c])
+        }
+    }
+}
+
+/// What [`Triangle::intersect_hit`] found: the hit parameter and the hit's
+/// barycentric coordinates.
+///
+/// The hit point is `(1 − u − v)·v[0] + u·v[1] + v·v[2]` (the triangle's
+/// vertices as stored; Embree's and OptiX's convention), with `u` and `v`
+/// in `[0, 1]` and `u + v <= 1` up to rounding; it is also
+/// `origin + t·dir`, within the rounding of each computation. The
+/// coordinates are the edge functions that decided the hit, normalised:
+/// like `t`, they come with the hit, never decide it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TriangleHit {
+    /// The hit parameter: the point `origin + t·dir`, `tmin <= t <= tmax`.
+    pub t: f32,
+    /// The weight of vertex 1.
+    pub u: f32,
+    /// The weight of vertex 2.
+    pub v: f32,
+}
+
+impl TriangleHit {
+    /// From the three edge functions of a hit (the weights of vertices 0, 1
+    /// and 2, of one sign and not all zero, so their sum is not zero),
+    /// normalised in double, where the sum of finite `f32` products cannot
+    /// overflow.
+    #[inline(always)]
+    fn from_edges(t: f32, [e0, e1, e2]: [f64; 3]) -> TriangleHit {
+        let sum = e0 + e1 + e2;
+        TriangleHit {
+            t,
+            u: (e1 / sum) as f32,
+            v: (e2 / sum) as f32,
+        }
+    }
 }
 
 /// The line meets the triangle when the three edge functions do not have
@@ -178,18 +303,25 @@ fn edge_signs_agree<T: PartialOrd + Default>(u: T, v: T, w: T) -> bool {
 }
 
 /// The edge test in double, for a triangle on whose edge the ray passes or
-/// whose single-precision edge functions overflowed. A vertex whose sheared
-/// `f32` coordinates `sheared` are finite keeps them, so a triangle that
-/// shares its edge and stays in single precision decides that edge alike
-/// (products of `f32` values are exact in `f64`); a vertex whose `f32`
-/// coordinates overflowed is sheared again in double from its original
-/// coordinates, where nothing overflows (|x| ≤ 2·f32::MAX, products below
-/// 2³⁰⁰). The edge functions are then finite, and their signs watertight as
-/// in single precision, since each vertex is mapped the same way in every
-/// triangle.
+/// whose single-precision edge functions overflowed: the signs of
+/// [`edge_functions_wide`].
 #[cold]
 #[inline(never)]
 fn edge_signs_wide(s: &Shear, origin: Vec3A, vertices: &[[f32; 3]; 3], sheared: [Vec3A; 3]) -> bool {
+    let [u, v, w] = edge_functions_wide(s, origin, vertices, sheared);
+    edge_signs_agree(u, v, w)
+}
+
+/// The edge functions in double. A vertex whose sheared `f32` coordinates
+/// `sheared` are finite keeps them, so a triangle that shares its edge and
+/// stays in single precision decides that edge alike (products of `f32`
+/// values are exact in `f64`); a vertex whose `f32` coordinates overflowed
+/// is sheared again in double from its original coordinates, where nothing
+/// overflows (|x| ≤ 2·f32::MAX, products below 2³⁰⁰). The edge functions
+/// are then finite, and their signs watertight as in single precision,
+/// since each vertex is mapped the same way in every triangle.
+#[inline]
+fn edge_functions_wide(s: &Shear, origin: Vec3A, vertices: &[[f32; 3]; 3], sheared: [Vec3A; 3]) -> [f64; 3] {
     let [sx, sy, _] = s.scale.to_array().map(f64::from);
     let wide = |vertex: &[f32; 3], sheared: Vec3A| -> (f64, f64) {
         if sheared.x.is_finite() && sheared.y.is_finite() {
@@ -202,7 +334,7 @@ fn edge_signs_wide(s: &Shear, origin: Vec3A, vertices: &[[f32; 3]; 3], sheared: 
     let (ax, ay) = wide(&vertices[0], sheared[0]);
     let (bx, by) = wide(&vertices[1], sheared[1]);
     let (cx, cy) = wide(&vertices[2], sheared[2]);
-    edge_signs_agree(cx * by - cy * bx, ax * cy - ay * cx, bx * ay - by * ax)
+    [cx * by - cy * bx, ax * cy - ay * cx, bx * ay - by * ax]
 }
 
 /// The per-ray constants of the watertight triangle test.
@@ -414,6 +546,13 @@ impl PreparedRay {
         self.tmax
     }
 
+    /// Lower `tmax` to `t`, never raising it: the segment a closest-hit
+    /// traversal shrinks ([`Step::Shrink`](crate::visit::Step::Shrink)).
+    #[inline(always)]
+    pub(crate) fn shrink_tmax(&mut self, t: f32) {
+        self.tmax = self.tmax.min(t);
+    }
+
     /// Whether the ray can hit anything at all (see [`Ray::is_traceable`]).
     #[inline]
     #[must_use]
@@ -561,251 +700,4 @@ fn slab_extremes_portable(
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn ray(o: [f32; 3], d: [f32; 3]) -> PreparedRay {
-        PreparedRay::new(&Ray::new(o, d, 0.0, f32::INFINITY))
-    }
-
-    /// The box test's fourth lane, a node's index or meta word read as an
-    /// `f32`, never makes a subnormal (a slow path on x86 cores) for any
-    /// word that is a subnormal or small normal float.
-    #[test]
-    fn the_unread_lane_computes_no_subnormal() {
-        let r = ray([0.5, -2.0, 3.0], [1.0, 0.0, -1e-30]);
-        let (origin, inv) = (r.origin.0[3], r.inv_dir.0[3]);
-        for word in [
-            0u32,
-            1,
-            15,
-            12_345,
-            (1 << 23) - 1,
-            1 << 23,
-            1 << 24,
-            0x0100_0000 | 0b1011,
-        ] {
-            let lane = f32::from_bits(word);
-            let difference = lane - origin;
-            assert!(difference.is_normal(), "word {word}: {difference:e}");
-            assert!((difference * inv).is_normal(), "word {word}");
-        }
-    }
-
-    /// Each of the six ray frames (dominant axis, either sign) finds a hit
-    /// in front of it at the right distance and misses beside it.
-    #[test]
-    fn every_ray_frame_hits_and_misses_as_it_should() {
-        let mut frames = [Frame::Xyz; 6];
-        let mut made = 0;
-        for axis in 0..3 {
-            let (u, v) = ((axis + 1) % 3, (axis + 2) % 3);
-            for sign in [1.0f32, -1.0] {
-                let mut dir = [0.0; 3];
-                (dir[axis], dir[u], dir[v]) = (sign, 0.25, -0.125);
-                let corner = |du: f32, dv: f32| {
-                    let mut p = [0.0; 3];
-                    (p[axis], p[u], p[v]) = (2.0 * sign, 0.5 + du, -0.25 + dv);
-                    p
-                };
-                let tri = Triangle::new(corner(1.0, 0.0), corner(0.0, 1.0), corner(-1.0, -1.0));
-                let hit = ray([0.0; 3], dir);
-                frames[made] = hit.shear.frame;
-                made += 1;
-                assert_eq!(tri.intersect(&hit), Some(2.0), "axis {axis}, sign {sign}");
-                let mut beside = [0.0; 3];
-                beside[u] = 1.5;
-                assert_eq!(tri.intersect(&ray(beside, dir)), None, "axis {axis}, sign {sign}");
-            }
-        }
-        for (i, frame) in frames.iter().enumerate() {
-            assert!(!frames[..i].contains(frame), "{frames:?}");
-        }
-    }
-
-    #[test]
-    fn triangle_hit_reports_parameter_and_includes_edges() {
-        let tri = Triangle::new([0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [0.0, 1.0, 1.0]);
-        assert_eq!(tri.intersect(&ray([0.25, 0.25, 0.0], [0.0, 0.0, 2.0])), Some(0.5));
-        // On the edge from v0 to v1, on a vertex, and just outside.
-        assert!(tri.intersect(&ray([0.5, 0.0, 0.0], [0.0, 0.0, 1.0])).is_some());
-        assert!(tri.intersect(&ray([0.0, 0.0, 0.0], [0.0, 0.0, 1.0])).is_some());
-        assert!(tri.intersect(&ray([0.5, -1e-6, 0.0], [0.0, 0.0, 1.0])).is_none());
-        // Both facings hit.
-        assert!(tri.intersect(&ray([0.25, 0.25, 2.0], [0.0, 0.0, -1.0])).is_some());
-    }
-
-    #[test]
-    fn triangle_range_is_inclusive_at_both_ends() {
-        let tri = Triangle::new([0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [0.0, 1.0, 1.0]);
-        let at = |tmin, tmax| {
-            tri.intersect(&PreparedRay::new(&Ray::new(
-                [0.25, 0.25, 0.0],
-                [0.0, 0.0, 1.0],
-                tmin,
-                tmax,
-            )))
-        };
-        assert!(at(1.0, 1.0).is_some());
-        assert!(at(0.0, 1.0).is_some());
-        assert!(at(1.0, 2.0).is_some());
-        assert!(at(1.0000001, 2.0).is_none());
-        assert!(at(0.0, 0.9999999).is_none());
-    }
-
-    #[test]
-    fn box_test_handles_axis_parallel_rays_on_a_slab_plane() {
-        // Origin on the x = 0 plane of the box, moving along +z only.
-        let r = ray([0.0, 0.5, -1.0], [0.0, 0.0, 1.0]);
-        assert!(r.hits_box(&[0.0, 0.0, 0.0], &[1.0, 1.0, 1.0]));
-        let r = ray([-0.001, 0.5, -1.0], [0.0, 0.0, 1.0]);
-        assert!(!r.hits_box(&[0.0, 0.0, 0.0], &[1.0, 1.0, 1.0]));
-        // -0.0 direction components behave like +0.0.
-        let r = ray([1.0, 0.5, -1.0], [-0.0, 0.0, 1.0]);
-        assert!(r.hits_box(&[0.0, 0.0, 0.0], &[1.0, 1.0, 1.0]));
-        // A flat box (a triangle in a plane) is hit.
-        let r = ray([0.5, 0.5, -1.0], [0.0, 0.0, 1.0]);
-        assert!(r.hits_box(&[0.0, 0.0, 0.0], &[1.0, 1.0, 0.0]));
-    }
-
-    /// The segment's overlap with the box in f64, a zero direction being the
-    /// closed slab: `(near, far)`, overlapping when `near <= far`.
-    fn overlap_f64(r: &Ray, min: [f32; 3], max: [f32; 3]) -> (f64, f64) {
-        let (mut near, mut far) = (f64::from(r.tmin), f64::from(r.tmax));
-        for a in 0..3 {
-            let (o, d) = (f64::from(r.origin[a]), f64::from(r.dir[a]));
-            let (lo, hi) = (f64::from(min[a]), f64::from(max[a]));
-            if d == 0.0 {
-                if o < lo || o > hi {
-                    return (f64::INFINITY, f64::NEG_INFINITY);
-                }
-                continue;
-            }
-            let (t0, t1) = ((lo - o) / d, (hi - o) / d);
-            near = near.max(t0.min(t1));
-            far = far.min(t0.max(t1));
-        }
-        (near, far)
-    }
-
-    /// Per axis: directions of both zeros, subnormal, unit and other sizes
-    /// of both signs; origins below, on, inside and above the slab `[0, 1]`.
-    /// Every combination over three axes, for three parameter ranges.
-    fn box_test_cases(mut check: impl FnMut(&Ray, [f32; 3], [f32; 3])) {
-        let dirs = [0.0, -0.0, 1e-40, -1e-40, 1.0, -1.0, 0.37, -3.5];
-        let origins = [-1.0, 0.0, 0.5, 1.0, 2.0];
-        let mut axis = [(0.0, 0.0); 40];
-        for (i, slot) in axis.iter_mut().enumerate() {
-            *slot = (origins[i % 5], dirs[i / 5]);
-        }
-        for (tmin, tmax) in [(0.0, 1.0), (0.0, f32::INFINITY), (-2.0, 0.75)] {
-            for &(ox, dx) in &axis {
-                for &(oy, dy) in &axis {
-                    for &(oz, dz) in &axis {
-                        let r = Ray::new([ox, oy, oz], [dx, dy, dz], tmin, tmax);
-                        if r.is_traceable() {
-                            check(&r, [0.0; 3], [1.0; 3]);
-                            // A flat box, as a triangle in an axis plane has.
-                            check(&r, [0.0, 0.0, 1.0], [1.0, 1.0, 1.0]);
-                        }
-                    }
-                }
-            }
-        }
-    }
-
-    #[test]
-    fn box_test_is_conservative_and_tight_against_f64() {
-        let mut cases = 0;
-        box_test_cases(|r, min, max| {
-            let (near, far) = overlap_f64(r, min, max);
-            // Parameters beyond f32's range are out of the test's reach (a
-            // subnormal direction's `1/d` is `inf` in f32): skip those.
-            if near.abs() > 1e30 && near.is_finite() || far.abs() > 1e30 && far.is_finite() {
-                return;
-            }
-            let hit = PreparedRay::new(r).hits_box(&min, &max);
-            if near <= far {
-                assert!(hit, "missed a box the segment meets: {r:?} {min:?}–{max:?}");
-            } else if near > far + 1e-5 * (1.0 + far.abs()) && !r.dir.iter().any(|d| d.is_subnormal()) {
-                // (A subnormal component moves the ray by less than any f32
-                // coordinate step over these ranges: the test may take it as
-                // zero, which is tight in space if not in `t`.)
-                assert!(!hit, "hit a box the segment misses: {r:?} {min:?}–{max:?}");
-            }
-            cases += 1;
-        });
-        assert!(cases > 100_000, "{cases}");
-    }
-
-    #[cfg(all(target_arch = "x86_64", target_feature = "sse2", not(srdh_portable_slab)))]
-    #[test]
-    fn sse2_slab_extremes_equal_the_portable_ones() {
-        box_test_cases(|r, min, max| {
-            let p = PreparedRay::new(r);
-            let (min, max) = (
-                Lanes([min[0], min[1], min[2], 0.0]),
-                Lanes([max[0], max[1], max[2], 0.0]),
-            );
-            let simd = p.slab_extremes(&min.0, &max.0);
-            let portable = slab_extremes_portable(&p.origin.0, &p.inv_dir.0, &min.0, &max.0, p.tmin, p.tmax);
-            assert_eq!(simd, portable, "{r:?}");
-        });
-    }
-
-    #[test]
-    fn tabled_child_order_is_each_kernels_order() {
-        let axes = [crate::Axis::X, crate::Axis::Y, crate::Axis::Z];
-        for signs in 0..8u32 {
-            let sign = |a: u32| if signs >> a & 1 != 0 { -1.0 } else { 1.0 };
-            let r = PreparedRay::new(&Ray::new(
-                [0.0; 3],
-                [sign(0) * 0.5, sign(1) * 2.0, sign(2)],
-                0.0,
-                1.0,
-            ));
-            for axis in axes {
-                for kernel in Kernel::ALL {
-                    let node = Node::inner([0.0; 3], [1.0; 3], 1, axis, kernel);
-                    let negative = signs >> axis.index() & 1 != 0;
-                    assert_eq!(
-                        r.right_first(node.meta) != 0,
-                        kernel.right_first(negative),
-                        "{kernel:?} on {axis:?}, signs {signs:03b}"
-                    );
-                }
-            }
-        }
-    }
-
-    #[test]
-    fn degenerate_rays_are_not_traceable() {
-        let ok = Ray::new([0.0; 3], [1.0, 0.0, 0.0], 0.0, 1.0);
-        assert!(ok.is_traceable());
-        for bad in [
-            Ray { dir: [0.0; 3], ..ok },
-            Ray {
-                dir: [f32::NAN, 0.0, 1.0],
-                ..ok
-            },
-            Ray {
-                dir: [f32::INFINITY, 0.0, 1.0],
-                ..ok
-            },
-            Ray {
-                origin: [f32::NEG_INFINITY, 0.0, 0.0],
-                ..ok
-            },
-            Ray { tmin: f32::NAN, ..ok },
-            Ray { tmax: f32::NAN, ..ok },
-            Ray { tmin: 2.0, ..ok },
-        ] {
-            assert!(!bad.is_traceable(), "{bad:?}");
-        }
-        assert!(Ray {
-            tmax: f32::INFINITY,
-            ..ok
-        }
-        .is_traceable());
-    }
-}
+mod tests;

@@ -1,8 +1,10 @@
-//! Any-hit traversal: the fast loop, its counted twin, a batch entry point and
-//! a recursive reference.
+//! Any-hit traversal: the entry points over the binary tree (the loop of
+//! [`crate::visit`]) and the wide one, a batch entry point and a recursive
+//! reference.
 
 use crate::geometry::PreparedRay;
-use crate::view::{BvhView, MAX_DEPTH};
+use crate::view::BvhView;
+use crate::visit::{any_hit, traverse, CallerOrder, KernelOrder};
 use crate::wide::{self, WideStats};
 use crate::{Node, Ray, Triangle};
 use core::fmt;
@@ -24,106 +26,15 @@ impl core::ops::AddAssign for TraversalStats {
     }
 }
 
-/// A sink for traversal events; the `()` sink compiles away.
-trait Counter {
-    fn node(&mut self);
-    fn triangle(&mut self);
-}
-
-impl Counter for () {
-    #[inline(always)]
-    fn node(&mut self) {}
-    #[inline(always)]
-    fn triangle(&mut self) {}
-}
-
-impl Counter for TraversalStats {
-    #[inline(always)]
-    fn node(&mut self) {
-        self.nodes += 1;
-    }
-    #[inline(always)]
-    fn triangle(&mut self) {
-        self.triangles += 1;
-    }
-}
-
-/// Which child of an inner node is visited first.
-trait ChildOrder {
-    /// 1 when the right child of `node` (at `index`) goes first, else 0.
-    fn first_is_right(&mut self, index: u32, node: &Node, ray: &PreparedRay) -> u32;
-}
-
-/// The order the node's stored kernel says: what blobs are traced with.
-struct KernelOrder;
-
-impl ChildOrder for KernelOrder {
-    #[inline(always)]
-    fn first_is_right(&mut self, _: u32, node: &Node, ray: &PreparedRay) -> u32 {
-        ray.right_first(node.meta)
-    }
-}
-
-/// An order the caller chooses per node.
-struct CallerOrder<F>(F);
-
-impl<F: FnMut(u32, &Node) -> bool> ChildOrder for CallerOrder<F> {
-    #[inline(always)]
-    fn first_is_right(&mut self, index: u32, node: &Node, _: &PreparedRay) -> u32 {
-        u32::from((self.0)(index, node))
-    }
-}
-
-#[inline(always)]
-fn traverse<C: Counter>(
-    bvh: &BvhView<'_>,
-    ray: &PreparedRay,
-    counter: &mut C,
-    order: &mut impl ChildOrder,
-) -> bool {
-    let nodes = bvh.nodes();
-    let triangles = bvh.triangles();
-    if nodes.is_empty() || !ray.is_traceable() {
-        return false;
-    }
-    // Pending second children. An inner node at level `L` has at most `L − 1`
-    // pending entries below it, and inner nodes sit above the deepest level,
-    // so at most `depth − 1 < MAX_DEPTH` entries are ever stored.
-    let mut stack = [0u32; MAX_DEPTH];
-    let mut len = 0usize;
-    let mut index = 0u32;
-    loop {
-        // SAFETY: `index` is 0 (the tree is non-empty) or a child index, and
-        // `BvhView` proved every child index is below `nodes.len()`.
-        let node = unsafe { nodes.get_unchecked(index as usize) };
-        counter.node();
-        if ray.hits_node(node) {
-            let count = node.triangle_count();
-            if count == 0 {
-                let first_is_right = order.first_is_right(index, node, ray);
-                // SAFETY: `len < MAX_DEPTH` by the depth bound above, which
-                // `BvhView` proved.
-                unsafe { *stack.get_unchecked_mut(len) = node.index + 1 - first_is_right };
-                len += 1;
-                index = node.index + first_is_right;
-                continue;
-            }
-            let first = node.index as usize;
-            // SAFETY: `BvhView` proved `first + count <= triangles.len()`.
-            let leaf = unsafe { triangles.get_unchecked(first..first + count as usize) };
-            for triangle in leaf {
-                counter.triangle();
-                if triangle.intersect(ray).is_some() {
-                    return true;
-                }
-            }
+/// A binary traversal's counts as a wide traversal's: each node one visit
+/// and one box test.
+impl From<TraversalStats> for WideStats {
+    fn from(stats: TraversalStats) -> WideStats {
+        WideStats {
+            nodes: stats.nodes,
+            boxes: stats.nodes,
+            triangles: stats.triangles,
         }
-        if len == 0 {
-            return false;
-        }
-        len -= 1;
-        // SAFETY: `len` is below the number of entries stored.
-        index = unsafe { *stack.get_unchecked(len) };
     }
 }
 
@@ -137,9 +48,9 @@ fn traverse<C: Counter>(
 #[inline]
 #[must_use]
 pub fn occluded(bvh: &BvhView<'_>, ray: &Ray) -> bool {
-    let prepared = PreparedRay::new(ray);
+    let mut prepared = PreparedRay::new(ray);
     if bvh.wide_nodes().is_empty() {
-        traverse(bvh, &prepared, &mut (), &mut KernelOrder)
+        traverse(bvh, &mut prepared, &mut (), &mut KernelOrder, any_hit)
     } else {
         wide::traverse(bvh.wide_nodes(), bvh.triangles(), &prepared, &mut ())
     }
@@ -151,16 +62,11 @@ pub fn occluded(bvh: &BvhView<'_>, ray: &Ray) -> bool {
 #[inline]
 #[must_use]
 pub fn occluded_counted_wide(bvh: &BvhView<'_>, ray: &Ray) -> (bool, WideStats) {
-    let prepared = PreparedRay::new(ray);
+    let mut prepared = PreparedRay::new(ray);
     if bvh.wide_nodes().is_empty() {
         let mut stats = TraversalStats::default();
-        let hit = traverse(bvh, &prepared, &mut stats, &mut KernelOrder);
-        let stats = WideStats {
-            nodes: stats.nodes,
-            boxes: stats.nodes,
-            triangles: stats.triangles,
-        };
-        return (hit, stats);
+        let hit = traverse(bvh, &mut prepared, &mut stats, &mut KernelOrder, any_hit);
+        return (hit, stats.into());
     }
     let mut stats = WideStats::default();
     let hit = wide::traverse(bvh.wide_nodes(), bvh.triangles(), &prepared, &mut stats);
@@ -202,7 +108,13 @@ pub fn occluded_counted_wide_subtree(
 #[must_use]
 pub fn occluded_counted(bvh: &BvhView<'_>, ray: &Ray) -> (bool, TraversalStats) {
     let mut stats = TraversalStats::default();
-    let hit = traverse(bvh, &PreparedRay::new(ray), &mut stats, &mut KernelOrder);
+    let hit = traverse(
+        bvh,
+        &mut PreparedRay::new(ray),
+        &mut stats,
+        &mut KernelOrder,
+        any_hit,
+    );
     (hit, stats)
 }
 
@@ -220,9 +132,10 @@ pub fn occluded_counted_with_order(
     let mut stats = TraversalStats::default();
     let hit = traverse(
         bvh,
-        &PreparedRay::new(ray),
+        &mut PreparedRay::new(ray),
         &mut stats,
         &mut CallerOrder(right_first),
+        any_hit,
     );
     (hit, stats)
 }
@@ -284,7 +197,13 @@ pub fn occluded_batch(
 #[inline]
 #[must_use]
 pub fn occluded_binary(bvh: &BvhView<'_>, ray: &Ray) -> bool {
-    traverse(bvh, &PreparedRay::new(ray), &mut (), &mut KernelOrder)
+    traverse(
+        bvh,
+        &mut PreparedRay::new(ray),
+        &mut (),
+        &mut KernelOrder,
+        any_hit,
+    )
 }
 
 /// The obviously correct any-hit traversal the fast loop is tested against:

@@ -119,6 +119,13 @@ pub enum TreeError {
     },
     /// The wide node array breaks an invariant.
     Wide(WideTreeError),
+    /// The primitive ids are neither absent nor one per triangle.
+    IdCount {
+        /// Ids given.
+        ids: usize,
+        /// Triangles in the tree.
+        triangles: usize,
+    },
 }
 
 impl From<WideTreeError> for TreeError {
@@ -184,6 +191,12 @@ impl fmt::Display for TreeError {
                 write!(f, "triangle {triangle} is not inside the box of its leaf {node}")
             }
             TreeError::Wide(e) => write!(f, "{e}"),
+            TreeError::IdCount { ids, triangles } => {
+                write!(
+                    f,
+                    "{ids} primitive ids for {triangles} triangles: give one per triangle, or none"
+                )
+            }
         }
     }
 }
@@ -212,6 +225,10 @@ impl core::error::Error for TreeError {
 /// ([`BvhView::with_wide`], and every blob): [`crate::occluded`] then
 /// traces the wide nodes, while the counted queries keep walking the binary
 /// tree, whose steps are the SRDH paper's cost measure.
+///
+/// Each triangle may carry a primitive id ([`BvhView::with_ids`], and every
+/// blob a bake writes: the triangle's position in the bake's input), which
+/// a filter receives to find the hit's material.
 #[derive(Clone, Copy, Debug)]
 pub struct BvhView<'a> {
     nodes: &'a [Node],
@@ -219,6 +236,8 @@ pub struct BvhView<'a> {
     depth: u32,
     wide: &'a [WideNode],
     wide_depth: u32,
+    ids: &'a [u32],
+    provenance: &'a str,
 }
 
 impl<'a> BvhView<'a> {
@@ -236,6 +255,8 @@ impl<'a> BvhView<'a> {
             depth,
             wide: &[],
             wide_depth: 0,
+            ids: &[],
+            provenance: "",
         })
     }
 
@@ -263,12 +284,41 @@ impl<'a> BvhView<'a> {
     /// # Errors
     /// The first broken invariant of the wide tree, as [`TreeError::Wide`].
     pub fn and_wide(self, wide: &'a [WideNode]) -> Result<BvhView<'a>, TreeError> {
-        let wide_depth = wide::validate(wide, self.triangles)?;
+        let wide_depth = wide::validate(wide, self.triangles, self.nodes.len())?;
         Ok(BvhView {
             wide,
             wide_depth,
             ..self
         })
+    }
+
+    /// This view with `ids[i]` as the primitive id of `triangles()[i]`
+    /// (any values: the tree never reads them).
+    ///
+    /// # Errors
+    /// [`TreeError::IdCount`] unless there is one id per triangle.
+    pub fn with_ids(self, ids: &'a [u32]) -> Result<BvhView<'a>, TreeError> {
+        if ids.len() != self.triangles.len() {
+            return Err(TreeError::IdCount {
+                ids: ids.len(),
+                triangles: self.triangles.len(),
+            });
+        }
+        Ok(BvhView { ids, ..self })
+    }
+
+    /// [`BvhView::with_ids`] without the length check, for a blob already
+    /// validated ([`BvhView::primitive_id`] never indexes out of range).
+    #[must_use]
+    pub(crate) const fn with_ids_unchecked(self, ids: &'a [u32]) -> BvhView<'a> {
+        BvhView { ids, ..self }
+    }
+
+    /// This view with `provenance`, a blob's record of how it was baked
+    /// (see [`BvhView::provenance`]).
+    #[must_use]
+    pub const fn with_provenance(self, provenance: &'a str) -> BvhView<'a> {
+        BvhView { provenance, ..self }
     }
 
     /// Make a view without checking anything.
@@ -307,7 +357,37 @@ impl<'a> BvhView<'a> {
             depth,
             wide,
             wide_depth,
+            ids: &[],
+            provenance: "",
         }
+    }
+
+    /// The primitive id of triangle `triangle` (its index in
+    /// [`BvhView::triangles`]): the stored id, or the index itself when the
+    /// view has no ids or the index is out of range.
+    #[inline]
+    #[must_use]
+    pub fn primitive_id(&self, triangle: u32) -> u32 {
+        match self.ids.get(triangle as usize) {
+            Some(&id) => id,
+            None => triangle,
+        }
+    }
+
+    /// The primitive ids, one per triangle; empty when the view has none.
+    #[inline]
+    #[must_use]
+    pub const fn ids(&self) -> &'a [u32] {
+        self.ids
+    }
+
+    /// How the blob was baked, as `key: value` lines written by the baker
+    /// (the method, its training rays, and why it was chosen); empty for a
+    /// view made from arrays.
+    #[inline]
+    #[must_use]
+    pub const fn provenance(&self) -> &'a str {
+        self.provenance
     }
 
     /// The wide node array, root first; empty when the view has no wide tree.
@@ -364,33 +444,62 @@ fn box_contains(outer: &Node, min: &[f32; 3], max: &[f32; 3]) -> bool {
 /// Walk the tree in preorder with a fixed stack, checking every invariant;
 /// returns the depth.
 fn validate(nodes: &[Node], triangles: &[Triangle]) -> Result<u32, TreeError> {
-    if triangles.len() > MAX_TRIANGLES as usize {
+    validate_structure(nodes, triangles.len(), |index, node, range| {
+        for t in range {
+            let tri = &triangles[t as usize];
+            if !tri.is_finite() {
+                return Err(TreeError::NonFiniteTriangle { triangle: t });
+            }
+            if !box_contains(node, &tri.min(), &tri.max()) {
+                return Err(TreeError::TriangleOutsideLeaf {
+                    triangle: t,
+                    node: index,
+                });
+            }
+        }
+        Ok(())
+    })
+}
+
+/// The walk of [`validate`] over a tree of `primitives` leaf items of any
+/// kind (triangles, or a top level's instances): every invariant of the
+/// node array, then `leaf(node_index, node, first..end)` on each leaf's
+/// range, in leaf order, to check the items themselves. Returns the depth.
+pub(crate) fn validate_structure<E: From<TreeError>>(
+    nodes: &[Node],
+    primitives: usize,
+    mut leaf: impl FnMut(u32, &Node, core::ops::Range<u32>) -> Result<(), E>,
+) -> Result<u32, E> {
+    if primitives > MAX_TRIANGLES as usize {
         return Err(TreeError::TooManyTriangles {
-            count: triangles.len(),
+            count: primitives,
             limit: MAX_TRIANGLES,
-        });
+        }
+        .into());
     }
-    if nodes.is_empty() || triangles.is_empty() {
-        if nodes.is_empty() && triangles.is_empty() {
+    if nodes.is_empty() || primitives == 0 {
+        if nodes.is_empty() && primitives == 0 {
             return Ok(0);
         }
         return Err(TreeError::EmptyMismatch {
             nodes: nodes.len(),
-            triangles: triangles.len(),
-        });
+            triangles: primitives,
+        }
+        .into());
     }
     // A tree whose every leaf holds one triangle has 2n − 1 nodes, the most
     // possible; more nodes cannot all be reachable.
     let node_count = nodes.len();
-    if node_count > 2 * triangles.len() - 1 {
+    if node_count > 2 * primitives - 1 {
         return Err(TreeError::UnreachableNodes {
             reached: 0,
             count: node_count,
-        });
+        }
+        .into());
     }
     let root = &nodes[0];
     if !box_is_valid(root) {
-        return Err(TreeError::BadBounds { node: 0 });
+        return Err(TreeError::BadBounds { node: 0 }.into());
     }
     // Entries: (node, its level). The stack holds at most one pending right
     // sibling per level plus the node being expanded.
@@ -408,63 +517,55 @@ fn validate(nodes: &[Node], triangles: &[Triangle]) -> Result<u32, TreeError> {
         let count = node.triangle_count();
         if count > 0 {
             if node.meta & 0b1111 != 0 {
-                return Err(TreeError::LeafFlagsSet { node: index });
+                return Err(TreeError::LeafFlagsSet { node: index }.into());
             }
             if node.index != next_triangle {
                 return Err(TreeError::LeafOutOfOrder {
                     node: index,
                     found: node.index,
                     expected: next_triangle,
-                });
+                }
+                .into());
             }
             let end = match next_triangle.checked_add(count) {
-                Some(end) if end as usize <= triangles.len() => end,
-                _ => return Err(TreeError::LeafOutOfRange { node: index }),
+                Some(end) if end as usize <= primitives => end,
+                _ => return Err(TreeError::LeafOutOfRange { node: index }.into()),
             };
-            for t in next_triangle..end {
-                let tri = &triangles[t as usize];
-                if !tri.is_finite() {
-                    return Err(TreeError::NonFiniteTriangle { triangle: t });
-                }
-                if !box_contains(node, &tri.min(), &tri.max()) {
-                    return Err(TreeError::TriangleOutsideLeaf {
-                        triangle: t,
-                        node: index,
-                    });
-                }
-            }
+            leaf(index, node, next_triangle..end)?;
             next_triangle = end;
             continue;
         }
         if node.axis_bits() == 3 {
-            return Err(TreeError::BadAxis { node: index });
+            return Err(TreeError::BadAxis { node: index }.into());
         }
         if node.index != next_pair {
             return Err(TreeError::ChildOutOfOrder {
                 node: index,
                 found: node.index,
                 expected: next_pair,
-            });
+            }
+            .into());
         }
         // `next_pair + 1 < node_count <= 2^32 − 1`, so no overflow below.
         if next_pair as usize + 1 >= node_count {
             return Err(TreeError::ChildOutOfRange {
                 node: index,
                 index: node.index,
-            });
+            }
+            .into());
         }
         if level as usize >= MAX_DEPTH {
-            return Err(TreeError::TooDeep { limit: MAX_DEPTH });
+            return Err(TreeError::TooDeep { limit: MAX_DEPTH }.into());
         }
         let left = next_pair;
         next_pair += 2;
         for child in [left, left + 1] {
             let c = &nodes[child as usize];
             if !box_is_valid(c) {
-                return Err(TreeError::BadBounds { node: child });
+                return Err(TreeError::BadBounds { node: child }.into());
             }
             if !box_contains(node, &c.min, &c.max) {
-                return Err(TreeError::ChildOutsideParent { node: child });
+                return Err(TreeError::ChildOutsideParent { node: child }.into());
             }
         }
         // Right first so the left subtree is walked first (preorder).
@@ -476,13 +577,15 @@ fn validate(nodes: &[Node], triangles: &[Triangle]) -> Result<u32, TreeError> {
         return Err(TreeError::UnreachableNodes {
             reached: next_pair,
             count: node_count,
-        });
+        }
+        .into());
     }
-    if next_triangle as usize != triangles.len() {
+    if next_triangle as usize != primitives {
         return Err(TreeError::UncoveredTriangles {
             covered: next_triangle,
-            count: triangles.len(),
-        });
+            count: primitives,
+        }
+        .into());
     }
     Ok(depth)
 }
