@@ -3,7 +3,8 @@
 
 use crate::tree::Bvh;
 use rayon::prelude::*;
-use srdh_core::{PreparedRay, Ray, MAX_DEPTH};
+use srdh_core::visit::{traverse, LeftFirst, Step};
+use srdh_core::{Hit, PreparedRay, Ray};
 
 /// Every hit of every ray, compactly: ray `i` hits the input triangles
 /// `triangles[offsets[i] .. offsets[i + 1]]`, in ascending order.
@@ -21,6 +22,17 @@ impl AllHits {
     /// meaningful when the triangles are re-partitioned by another build.
     #[must_use]
     pub fn trace(bvh: &Bvh, rays: &[Ray]) -> AllHits {
+        AllHits::trace_filtered(bvh, rays, &|_| true)
+    }
+
+    /// [`AllHits::trace`] recording only the hits `filter` accepts (an
+    /// occlusion filter, as [`srdh_core::occluded_filtered`] takes one; a
+    /// hit's primitive id is its input position): for a filter that is a
+    /// function of its [`Hit`], the hits that end the filtered traversal,
+    /// which is what the SRDH build's cost model and the kernel choice
+    /// then price.
+    #[must_use]
+    pub fn trace_filtered(bvh: &Bvh, rays: &[Ray], filter: &(dyn Fn(Hit) -> bool + Sync)) -> AllHits {
         let chunks: Vec<(Vec<u32>, Vec<u32>)> = rays
             .par_chunks(256)
             .map(|chunk| {
@@ -28,7 +40,7 @@ impl AllHits {
                 let mut ids = Vec::new();
                 for ray in chunk {
                     let before = ids.len();
-                    all_hits(bvh, ray, &mut ids);
+                    all_hits(bvh, ray, filter, &mut ids);
                     ids[before..].sort_unstable();
                     counts.push((ids.len() - before) as u32);
                 }
@@ -79,6 +91,12 @@ impl AllHits {
         self.triangles.len()
     }
 
+    /// Whether ray `ray` hits input triangle `triangle` (false past the end).
+    #[must_use]
+    pub fn hits_triangle(&self, ray: usize, triangle: u32) -> bool {
+        self.hits(ray).binary_search(&triangle).is_ok()
+    }
+
     /// Rays with at least one hit.
     #[must_use]
     pub fn occluded_rays(&self) -> usize {
@@ -86,35 +104,25 @@ impl AllHits {
     }
 }
 
-/// Append the input ids of every triangle `ray` hits.
-fn all_hits(bvh: &Bvh, ray: &Ray, out: &mut Vec<u32>) {
-    let prepared = PreparedRay::new(ray);
-    let nodes = bvh.nodes();
-    if nodes.is_empty() || !prepared.is_traceable() {
-        return;
-    }
-    let mut stack = [0u32; MAX_DEPTH];
-    let mut len = 1;
-    while len > 0 {
-        len -= 1;
-        let node = &nodes[stack[len] as usize];
-        if !prepared.hits_box(&node.min, &node.max) {
-            continue;
-        }
-        if node.is_leaf() {
-            let first = node.index as usize;
-            for i in first..first + node.triangle_count() as usize {
-                if bvh.triangles()[i].intersect(&prepared).is_some() {
-                    out.push(bvh.source_index()[i]);
+/// Append the input ids of every triangle `ray` hits that `filter` accepts.
+fn all_hits(bvh: &Bvh, ray: &Ray, filter: &(dyn Fn(Hit) -> bool + Sync), out: &mut Vec<u32>) {
+    let ids = bvh.source_index();
+    let mut prepared = PreparedRay::new(ray);
+    traverse(
+        &bvh.view(),
+        &mut prepared,
+        &mut (),
+        &mut LeftFirst,
+        |index, triangle, ray| {
+            if let Some(hit) = triangle.intersect_hit(ray) {
+                let primitive = ids[index as usize];
+                if filter(Hit::new(primitive, hit)) {
+                    out.push(primitive);
                 }
             }
-        } else {
-            // Depth-first, one pending sibling per level: `len < MAX_DEPTH`.
-            stack[len] = node.index;
-            stack[len + 1] = node.index + 1;
-            len += 2;
-        }
-    }
+            Step::Continue
+        },
+    );
 }
 
 #[cfg(test)]

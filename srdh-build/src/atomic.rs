@@ -28,11 +28,11 @@ const RANDOM_LEN: usize = 6;
 /// The I/O error when the directory is not writable, `write` fails, or the
 /// final sync or rename fails; `path` is then untouched. Callers wrap it with
 /// the path in their own error type.
-pub fn write_atomic<F>(path: &Path, write: F) -> io::Result<()>
+pub fn write_atomic<F>(path: impl AsRef<Path>, write: F) -> io::Result<()>
 where
     F: FnOnce(&mut dyn Write) -> io::Result<()>,
 {
-    let path = &resolve_links(path)?;
+    let path = &resolve_links(path.as_ref())?;
     match Output::of(path) {
         Output::Stream => {
             // Written into, never created or truncated: it cannot be half-written.

@@ -2,27 +2,90 @@
 //! the benchmark composes stage by stage.
 
 use crate::allhits::AllHits;
+use crate::auto::AutoReport;
 use crate::kernels::{choose_kernels, Costs};
+use crate::provenance::{of_bake, Training};
 use crate::raygen::shadow_rays;
-use crate::sah::{build_sah, BuildError};
+use crate::sah::build_sah;
+pub use crate::sah::BuildError;
 use crate::scene::Scene;
-use crate::srdh::{build_srdh_reported, Fallback, KernelSet, SrdhConfig, TopChoice, TopKernels};
+use crate::srdh::{
+    build_srdh_reported, Fallback, HitExponents, KernelAxes, KernelSet, SrdhConfig, TopChoice, TopKernels,
+};
 use crate::tree::Bvh;
 use crate::wide::{WideOpening, WideOrder};
 use rayon::prelude::*;
-use srdh_core::{occluded_counted, Ray, Triangle};
+use srdh_core::{occluded_counted_filtered, Hit, Ray, Triangle};
 use std::time::Instant;
 
 /// How a blob's tree and kernels are made.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Method {
-    /// Stage 1 only: the SAH tree, every node left-first.
+    /// Stage 1 only: the SAH tree, every node with one kernel (the SAH
+    /// configuration's, left-first by default).
     Sah,
     /// The SAH tree with each node's kernel chosen from the training rays
     /// (one tree can serve radiance and shadow rays).
     Ordered,
-    /// All three stages: the SRDH tree and kernels.
+    /// All three stages: the SRDH tree and kernels from the training rays.
     Srdh,
+    /// The cheapest on validation rays of the SAH tree under its best fixed
+    /// order, ordered, srdh with the lr kernels and srdh with all four: a
+    /// richer one only where it wins by a margin, and a larger training
+    /// pre-render only while it pays.
+    Auto,
+}
+
+impl Method {
+    /// Every method: the three stages in order, then auto, which weighs them.
+    pub const ALL: [Method; 4] = [Method::Sah, Method::Ordered, Method::Srdh, Method::Auto];
+
+    /// `sah`, `ordered`, `srdh` or `auto`, as the command line spells it.
+    #[must_use]
+    pub const fn name(self) -> &'static str {
+        match self {
+            Method::Sah => "sah",
+            Method::Ordered => "ordered",
+            Method::Srdh => "srdh",
+            Method::Auto => "auto",
+        }
+    }
+}
+
+/// A named bake configuration ([`BakeConfig::preset`]): how much bake time
+/// to spend, instead of the build's individual switches.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
+pub enum Preset {
+    /// One SRDH build of one tree top (hit exponent 0.9) from a 16×16
+    /// pre-render: the shortest trained bake.
+    Fast,
+    /// Auto: the smallest model and training pre-render (8×8 or 16×16)
+    /// that validation rays find worth it.
+    Default,
+    /// The SRDH paper's own build: a 16×16 pre-render, the four kernels,
+    /// one tree top priced as the paper prices it, no fallback.
+    Paper,
+    /// Auto with the richer SRDH builds (kernel axes and top kernels both)
+    /// and pre-renders up to 64×64: the longest bake.
+    Thorough,
+}
+
+impl Preset {
+    /// Every preset, the fastest bake first.
+    pub const ALL: [Preset; 4] = [Preset::Fast, Preset::Default, Preset::Paper, Preset::Thorough];
+
+    /// `fast`, `default`, `paper` or `thorough`, as the command line spells it.
+    #[must_use]
+    pub const fn name(self) -> &'static str {
+        match self {
+            Preset::Fast => "fast",
+            Preset::Default => "default",
+            Preset::Paper => "paper",
+            Preset::Thorough => "thorough",
+        }
+    }
 }
 
 /// Parameters of a bake.
@@ -30,13 +93,15 @@ pub enum Method {
 pub struct BakeConfig {
     /// What to bake.
     pub method: Method,
-    /// Resolution of the training pre-render (N×N), for `Ordered` and `Srdh`.
+    /// Resolution N of the training pre-render (N×N) `Ordered` and `Srdh`
+    /// train on; for `Auto`, the largest it may raise its pre-render to
+    /// (from [`crate::auto::FIRST_RES`], doubling).
     pub train_res: u32,
     /// Seed of the training render's area-light samples.
     pub train_seed: u64,
-    /// Kernels to choose from.
-    pub kernels: KernelSet,
-    /// Build parameters (SAH ones included).
+    /// Build parameters, the SAH's among them, and `srdh.kernels`, the
+    /// kernels every trained method chooses from (with `lr`, auto's
+    /// candidates are those the lr kernels can make).
     pub srdh: SrdhConfig,
     /// Rounds of bottom-up kernel re-choice on the finished tree.
     pub kernel_passes: usize,
@@ -46,18 +111,87 @@ pub struct BakeConfig {
     pub wide_order: WideOrder,
 }
 
-impl Default for BakeConfig {
-    fn default() -> Self {
-        BakeConfig {
-            method: Method::Srdh,
-            train_res: 16,
-            train_seed: 1,
-            kernels: KernelSet::All,
-            srdh: SrdhConfig::default(),
-            kernel_passes: 2,
-            wide_opening: WideOpening::default(),
-            wide_order: WideOrder::default(),
+impl BakeConfig {
+    /// The `srdh` method from a 16×16 pre-render with the default build
+    /// ([`SrdhConfig::DEFAULT`]): the building block the benchmarks, refit
+    /// and the moves suite train with. `srdh bake` bakes
+    /// [`Preset::Default`] instead, which is [`Method::Auto`].
+    pub const DEFAULT: BakeConfig = BakeConfig {
+        method: Method::Srdh,
+        train_res: 16,
+        train_seed: 1,
+        srdh: SrdhConfig::DEFAULT,
+        kernel_passes: 2,
+        wide_opening: WideOpening::Rays,
+        wide_order: WideOrder::Kernels,
+    };
+
+    /// The configuration of `preset`; each is tested to bake a valid tree.
+    /// `paper` is the build docs/results.md measures as the paper's own
+    /// (one tree top at the paper's hit price and one-level estimate, no
+    /// fallback); it keeps the bottom-up kernel re-choice, the look-ahead
+    /// and the SAH prior, with which those figures were measured.
+    #[must_use]
+    pub const fn preset(preset: Preset) -> BakeConfig {
+        let d = BakeConfig::DEFAULT;
+        match preset {
+            Preset::Fast => BakeConfig {
+                srdh: SrdhConfig {
+                    hit_exponents: HitExponents::single(0.9),
+                    ..d.srdh
+                },
+                ..d
+            },
+            Preset::Default => BakeConfig {
+                method: Method::Auto,
+                ..d
+            },
+            Preset::Paper => BakeConfig {
+                srdh: SrdhConfig {
+                    hit_exponents: HitExponents::single(1.0),
+                    two_level_levels: 0,
+                    fallback: Fallback::None,
+                    ..d.srdh
+                },
+                ..d
+            },
+            Preset::Thorough => BakeConfig {
+                method: Method::Auto,
+                train_res: 64,
+                srdh: SrdhConfig {
+                    kernel_axes: KernelAxes::Both,
+                    top_kernels: TopKernels::Both,
+                    ..d.srdh
+                },
+                ..d
+            },
         }
+    }
+
+    /// This configuration with the kernel set `kernels`
+    /// ([`SrdhConfig::with_kernels`]).
+    #[must_use]
+    pub const fn with_kernels(self, kernels: KernelSet) -> BakeConfig {
+        BakeConfig {
+            srdh: self.srdh.with_kernels(kernels),
+            ..self
+        }
+    }
+
+    /// Refuse settings that contradict each other ([`SrdhConfig::check`]);
+    /// every bake checks first.
+    ///
+    /// # Errors
+    /// [`BuildError::Conflict`].
+    pub fn check(&self) -> Result<(), BuildError> {
+        Ok(self.srdh.check()?)
+    }
+}
+
+impl Default for BakeConfig {
+    /// [`BakeConfig::DEFAULT`].
+    fn default() -> Self {
+        BakeConfig::DEFAULT
     }
 }
 
@@ -66,7 +200,14 @@ impl BakeConfig {
     /// this configuration's kernels, costs and passes (none: unchanged).
     fn choose_kernels(&self, bvh: &mut Bvh, rays: &[Ray], hits: &AllHits) {
         if self.kernel_passes > 0 {
-            choose_kernels(bvh, rays, hits, self.kernels, self.costs(), self.kernel_passes);
+            choose_kernels(
+                bvh,
+                rays,
+                hits,
+                self.srdh.kernels,
+                self.costs(),
+                self.kernel_passes,
+            );
         }
     }
 
@@ -111,6 +252,7 @@ pub fn srdh_stage(
     hits: &AllHits,
     config: &BakeConfig,
 ) -> Result<(Bvh, TopChoice), BuildError> {
+    config.check()?;
     let fallback = config.srdh.fallback == Fallback::Ordered;
     // From the start: the tops' shaping leaves a core idle at times. Made
     // alongside the re-choice instead, it cost the demo more time. Only its
@@ -120,7 +262,7 @@ pub fn srdh_stage(
     // so; 2.62 GB without the fallback).
     let (restructured, sah_cost) = rayon::join(
         || restructured(triangles, sah, rays, hits, config),
-        || fallback.then(|| training_cost(&ordered(sah, rays, hits, config), rays, config)),
+        || fallback.then(|| training_cost(&ordered(sah, rays, hits, config), rays, hits, config)),
     );
     let (bvh, cost, mut choice) = restructured?;
     let Some(sah_cost) = sah_cost else {
@@ -144,17 +286,15 @@ fn restructured(
     hits: &AllHits,
     config: &BakeConfig,
 ) -> Result<(Bvh, f64, TopChoice), BuildError> {
+    // A tree shaped with `lr` keeps the configuration's kernel re-choice.
     let shaped_with = |kernels: KernelSet| {
-        let srdh = SrdhConfig {
-            kernels,
-            ..config.srdh
-        };
+        let srdh = config.srdh.with_kernels(kernels);
         let (mut bvh, choice) = build_srdh_reported(triangles, sah, rays, hits, &srdh)?;
         config.choose_kernels(&mut bvh, rays, hits);
-        Ok::<_, BuildError>((training_cost(&bvh, rays, config), bvh, choice, kernels))
+        Ok::<_, BuildError>((training_cost(&bvh, rays, hits, config), bvh, choice, kernels))
     };
-    if config.kernels == KernelSet::Lr || config.srdh.top_kernels == TopKernels::Same {
-        let (cost, bvh, choice, _) = shaped_with(config.kernels)?;
+    if config.srdh.top_kernels == TopKernels::Same {
+        let (cost, bvh, choice, _) = shaped_with(config.srdh.kernels)?;
         return Ok((bvh, cost, choice));
     }
     let (all, lr) = rayon::join(|| shaped_with(KernelSet::All), || shaped_with(KernelSet::Lr));
@@ -171,13 +311,16 @@ fn restructured(
 /// build's costs: the SRDH paper's `C(root, r)` summed over the rays, which
 /// the traversal's counts equal (the kernels' tests check it), so the rays
 /// are traced rather than the model solved, for a fraction of the time.
-fn training_cost(bvh: &Bvh, rays: &[Ray], config: &BakeConfig) -> f64 {
+/// A ray's hits end it only where `hits` records them: all of them, or
+/// those an occlusion filter accepted ([`bake_with_rays_filtered`]).
+fn training_cost(bvh: &Bvh, rays: &[Ray], hits: &AllHits, config: &BakeConfig) -> f64 {
     // The binary traversal's counts alone: the wide tree is not priced.
     let view = bvh.view();
     let (nodes, triangles) = rays
         .par_iter()
-        .map(|ray| {
-            let stats = occluded_counted(&view, ray).1;
+        .enumerate()
+        .map(|(r, ray)| {
+            let stats = occluded_counted_filtered(&view, ray, |hit| hits.hits_triangle(r, hit.primitive)).1;
             (stats.nodes, stats.triangles)
         })
         .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
@@ -205,15 +348,20 @@ pub struct BakeTimes {
     /// teaches the build little (given rays of another scene hit nothing).
     pub train_rays_occluded: usize,
     /// Which tree top the SRDH build kept: its hit price and kernel axes
-    /// (`srdh` only).
+    /// (`srdh`, and `auto` where it kept an SRDH tree).
     pub top_kept: Option<TopChoice>,
+    /// What auto weighed and kept (`auto` only); with it, the times above
+    /// sum every training set's and the validation render's.
+    pub auto: Option<AutoReport>,
 }
 
 /// Bake `scene` with `config`: the SAH tree, and for the ray-driven methods
-/// the training render and its all-hits trace.
+/// the training render and its all-hits trace ([`Method::Auto`]: see
+/// [`crate::auto`]). The tree's provenance records the bake
+/// ([`crate::provenance`]).
 ///
 /// # Errors
-/// A failed build.
+/// A failed build or a conflicting configuration ([`BakeConfig::check`]).
 pub fn bake(scene: &Scene, config: &BakeConfig) -> Result<Bvh, BuildError> {
     bake_timed(scene, config).map(|(bvh, _)| bvh)
 }
@@ -221,24 +369,40 @@ pub fn bake(scene: &Scene, config: &BakeConfig) -> Result<Bvh, BuildError> {
 /// [`bake`], also timing each stage.
 ///
 /// # Errors
-/// A failed build.
+/// A failed build or a conflicting configuration.
 pub fn bake_timed(scene: &Scene, config: &BakeConfig) -> Result<(Bvh, BakeTimes), BuildError> {
-    let (sah, mut times) = sah_stage(&scene.triangles, config)?;
-    if config.method == Method::Sah {
-        return Ok((sah, times));
+    config.check()?;
+    if config.method == Method::Auto {
+        let (bvh, mut times, report) = crate::auto::bake_scene(scene, config)?;
+        times.auto = Some(report);
+        return Ok((bvh, times));
     }
-    let start = Instant::now();
-    let rays = shadow_rays(scene, &sah.view(), config.train_res, config.train_seed);
-    times.train_rays_s = start.elapsed().as_secs_f64();
-    trained_stages(&scene.triangles, &sah, &rays, config, times)
+    let (sah, mut times) = sah_stage(&scene.triangles, config)?;
+    let (mut bvh, times, training) = if config.method == Method::Sah {
+        (sah, times, Training::None)
+    } else {
+        let start = Instant::now();
+        let rays = shadow_rays(scene, &sah.view(), config.train_res, config.train_seed);
+        times.train_rays_s = start.elapsed().as_secs_f64();
+        let (bvh, times) = trained_stages(&scene.triangles, &sah, &rays, config, &|_| true, times)?;
+        let training = Training::PreRender {
+            res: config.train_res,
+            seed: config.train_seed,
+        };
+        (bvh, times, training)
+    };
+    bvh.set_provenance(of_bake(config, &times, None, training));
+    Ok((bvh, times))
 }
 
 /// Bake `triangles` with `config`, trained on `rays` instead of a
 /// pre-render: a renderer's own representative shadow rays (origin, then
 /// `direction` scaled so that `t` runs over the segment, as in a `*.rays`
 /// file), for a scene `srdh` has no camera or lights of. `config`'s
-/// `train_res` and `train_seed` are not read, nor `rays` by [`Method::Sah`].
-/// The same rays give the same tree as [`bake`] trained on them.
+/// `train_res` and `train_seed` are not read, nor `rays` by [`Method::Sah`];
+/// [`Method::Auto`] sets part of them apart to validate on
+/// ([`crate::auto::auto_from_rays`]). The same rays give the same tree as
+/// [`bake`] trained on them.
 ///
 /// ```
 /// use srdh_build::bake::{bake_with_rays, BakeConfig};
@@ -263,7 +427,7 @@ pub fn bake_timed(scene: &Scene, config: &BakeConfig) -> Result<(Bvh, BakeTimes)
 /// let up = |x: f32, z: f32| Ray::new([x, 1e-3, z], [-x, 5.0, -z], 0.0, 1.0 - 1e-4);
 /// assert!(occluded(&bvh.view(), &up(0.1, 0.1)));
 /// assert!(!occluded(&bvh.view(), &up(3.5, 3.5)));
-/// # Ok::<(), srdh_build::sah::BuildError>(())
+/// # Ok::<(), srdh_build::Error>(())
 /// ```
 ///
 /// # Errors
@@ -272,20 +436,138 @@ pub fn bake_with_rays(triangles: &[Triangle], rays: &[Ray], config: &BakeConfig)
     bake_with_rays_timed(triangles, rays, config).map(|(bvh, _)| bvh)
 }
 
+/// A triangle of an indexed mesh refers to a position the mesh does not
+/// have.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("triangle {triangle} (0-based) refers to position {index}, and there are {positions}")]
+pub struct IndexError {
+    /// The triangle, in input order.
+    pub triangle: usize,
+    /// The index past the last position.
+    pub index: u32,
+    /// How many positions there are.
+    pub positions: usize,
+}
+
+/// The triangles of an indexed mesh, in `indices` order: triangle `i` has
+/// the corners `positions[indices[i][0]]`, `positions[indices[i][1]]`,
+/// `positions[indices[i][2]]`. Positions are `[f32; 3]` or glam's `Vec3`,
+/// indices `[u32; 3]` or glam's `UVec3`.
+///
+/// # Errors
+/// An [`IndexError`] naming the first triangle with an index past the last
+/// position, and that index.
+pub fn indexed_triangles(
+    positions: &[impl Copy + Into<[f32; 3]>],
+    indices: &[impl Copy + Into<[u32; 3]>],
+) -> Result<Vec<Triangle>, IndexError> {
+    indices
+        .iter()
+        .enumerate()
+        .map(|(triangle, &corners)| {
+            let corners: [u32; 3] = corners.into();
+            let corner = |k: usize| {
+                positions
+                    .get(corners[k] as usize)
+                    .map(|&p| p.into())
+                    .ok_or(IndexError {
+                        triangle,
+                        index: corners[k],
+                        positions: positions.len(),
+                    })
+            };
+            Ok(Triangle::new(corner(0)?, corner(1)?, corner(2)?))
+        })
+        .collect()
+}
+
+/// [`bake_with_rays`] for an indexed mesh, as a renderer or glTF holds it:
+/// `positions` and, per triangle, three indices into them
+/// ([`indexed_triangles`]). The blob's triangles are in `indices` order
+/// (their input index is the position in `indices`).
+///
+/// ```
+/// use srdh_build::{bake_indexed, BakeConfig};
+/// use srdh_core::{occluded, Ray};
+/// // A unit square at z = 1, two triangles sharing an edge.
+/// let positions = [[0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [1.0, 1.0, 1.0], [0.0, 1.0, 1.0]];
+/// let indices = [[0, 1, 2], [0, 2, 3]];
+/// let rays: Vec<Ray> = (0..16)
+///     .map(|i| Ray::new([(i % 4) as f32 * 0.3, (i / 4) as f32 * 0.3, 0.0], [0.0, 0.0, 2.0], 0.0, 1.0))
+///     .collect();
+/// let bvh = bake_indexed(&positions, &indices, &rays, &BakeConfig::default())?;
+/// assert!(occluded(&bvh.view(), &rays[5]));
+/// // An index past the last position is an error naming the triangle.
+/// let err = bake_indexed(&positions, &[[0, 1, 4]], &rays, &BakeConfig::default()).unwrap_err();
+/// assert_eq!(err.to_string(), "triangle 0 (0-based) refers to position 4, and there are 4");
+/// # Ok::<(), srdh_build::Error>(())
+/// ```
+///
+/// # Errors
+/// [`BuildError::Index`], and what [`bake_with_rays`] reports.
+pub fn bake_indexed(
+    positions: &[impl Copy + Into<[f32; 3]>],
+    indices: &[impl Copy + Into<[u32; 3]>],
+    rays: &[Ray],
+    config: &BakeConfig,
+) -> Result<Bvh, BuildError> {
+    bake_with_rays(&indexed_triangles(positions, indices)?, rays, config)
+}
+
 /// [`bake_with_rays`], also timing each stage.
 ///
 /// # Errors
-/// A failed build.
+/// A failed build or a conflicting configuration.
 pub fn bake_with_rays_timed(
     triangles: &[Triangle],
     rays: &[Ray],
     config: &BakeConfig,
 ) -> Result<(Bvh, BakeTimes), BuildError> {
-    let (sah, times) = sah_stage(triangles, config)?;
-    if config.method == Method::Sah {
-        return Ok((sah, times));
+    config.check()?;
+    if config.method == Method::Auto {
+        let (bvh, mut times, report) = crate::auto::bake_rays(triangles, rays, None, config)?;
+        times.auto = Some(report);
+        return Ok((bvh, times));
     }
-    trained_stages(triangles, &sah, rays, config, times)
+    let (sah, times) = sah_stage(triangles, config)?;
+    let (mut bvh, times, training) = if config.method == Method::Sah {
+        (sah, times, Training::None)
+    } else {
+        let (bvh, times) = trained_stages(triangles, &sah, rays, config, &|_| true, times)?;
+        (bvh, times, Training::Given)
+    };
+    bvh.set_provenance(of_bake(config, &times, None, training));
+    Ok((bvh, times))
+}
+
+/// [`bake_with_rays`] for a scene traced with an occlusion filter
+/// ([`srdh_core::occluded_filtered`]; a hit's primitive id is its position
+/// in `triangles`): the training rays' hits that `filter` rejects are not
+/// recorded (stage 2), so the SRDH build, the kernel choice and the
+/// fallback's pricing see those triangles as transparent to those rays,
+/// and shape the tree for the traversal the filter makes. For a filter
+/// that is a function of its [`Hit`], this prices exactly the filtered
+/// traversal of the binary tree. The wide nodes' openings and orders are
+/// still chosen from the unfiltered traversal. Answers do not depend on
+/// it: any blob answers any filter.
+///
+/// # Errors
+/// A failed build.
+pub fn bake_with_rays_filtered(
+    triangles: &[Triangle],
+    rays: &[Ray],
+    config: &BakeConfig,
+    filter: &(dyn Fn(Hit) -> bool + Sync),
+) -> Result<Bvh, BuildError> {
+    let (sah, times) = sah_stage(triangles, config)?;
+    let (mut bvh, times, training) = if config.method == Method::Sah {
+        (sah, times, Training::None)
+    } else {
+        let (bvh, times) = trained_stages(triangles, &sah, rays, config, filter, times)?;
+        (bvh, times, Training::Given)
+    };
+    bvh.set_provenance(of_bake(config, &times, None, training));
+    Ok(bvh)
 }
 
 /// Stage 1, timed.
@@ -311,17 +593,19 @@ pub fn finish_wide(bvh: &mut Bvh, rays: &[Ray], config: &BakeConfig) {
     }
 }
 
-/// Stages 2 and 3 on the training `rays`, timed into `times`.
-fn trained_stages(
+/// Stages 2 and 3 on the training `rays`, whose hits `filter` rejects are
+/// not recorded, timed into `times` (for `Ordered` and `Srdh`).
+pub(crate) fn trained_stages(
     triangles: &[Triangle],
     sah: &Bvh,
     rays: &[Ray],
     config: &BakeConfig,
+    filter: &(dyn Fn(Hit) -> bool + Sync),
     mut times: BakeTimes,
 ) -> Result<(Bvh, BakeTimes), BuildError> {
     times.train_rays = rays.len();
     let start = Instant::now();
-    let hits = AllHits::trace(sah, rays);
+    let hits = AllHits::trace_filtered(sah, rays, filter);
     times.all_hits_s = start.elapsed().as_secs_f64();
     times.train_rays_occluded = hits.occluded_rays();
     let start = Instant::now();
@@ -341,169 +625,8 @@ fn trained_stages(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kernels::model_costs;
     use crate::scene::{Camera, Light};
     use srdh_core::Triangle;
-
-    /// A 3,000-triangle city, its SAH tree under `config`, the rays of its
-    /// `config.train_res` pre-render and their hits.
-    fn trained_city(seed: u64, config: &BakeConfig) -> (Scene, Bvh, Vec<Ray>, AllHits) {
-        let scene = crate::procedural::city(3000, seed);
-        let sah = build_sah(&scene.triangles, &config.srdh.sah).unwrap();
-        let rays = shadow_rays(&scene, &sah.view(), config.train_res, config.train_seed);
-        let hits = AllHits::trace(&sah, &rays);
-        (scene, sah, rays, hits)
-    }
-
-    /// With both shapings the stage keeps, of the tree shaped with `all` and
-    /// the one shaped with `lr` (both with kernels re-chosen from all four),
-    /// the one whose training rays cost less, and reports both costs.
-    #[test]
-    fn both_shapings_keep_the_tree_the_training_rays_find_cheaper() {
-        let mut kept_lr = 0;
-        for seed in 0..6 {
-            // The restructured trees only: the fallback has its own test.
-            let config = BakeConfig {
-                train_res: 8,
-                srdh: SrdhConfig {
-                    fallback: Fallback::None,
-                    ..SrdhConfig::default()
-                },
-                ..BakeConfig::default()
-            };
-            let (scene, sah, rays, hits) = trained_city(seed, &config);
-            let training_cost =
-                |bvh: &Bvh| model_costs(bvh, &rays, &hits, config.costs()).iter().sum::<f64>();
-            let shaped = |kernels: KernelSet| {
-                let srdh = SrdhConfig {
-                    kernels,
-                    ..config.srdh
-                };
-                let mut bvh = crate::srdh::build_srdh(&scene.triangles, &sah, &rays, &hits, &srdh).unwrap();
-                // The re-choice the stage runs: from all four kernels.
-                config.choose_kernels(&mut bvh, &rays, &hits);
-                bvh
-            };
-            let (by_all, by_lr) = (shaped(KernelSet::All), shaped(KernelSet::Lr));
-            let both = BakeConfig {
-                srdh: SrdhConfig {
-                    top_kernels: TopKernels::Both,
-                    ..config.srdh
-                },
-                ..config
-            };
-            let (bvh, choice) = srdh_stage(&scene.triangles, &sah, &rays, &hits, &both).unwrap();
-            let costs = [training_cost(&by_all), training_cost(&by_lr)];
-            assert_eq!(
-                choice.by_kernel_set,
-                vec![(KernelSet::All, costs[0]), (KernelSet::Lr, costs[1])],
-                "seed {seed}"
-            );
-            let expected = if costs[1] < costs[0] {
-                (&by_lr, KernelSet::Lr)
-            } else {
-                (&by_all, KernelSet::All)
-            };
-            assert_eq!(choice.shaped_with, expected.1, "seed {seed}");
-            assert!(
-                bvh.nodes() == expected.0.nodes(),
-                "seed {seed}: not the cheaper tree"
-            );
-            assert_eq!(bvh.source_index(), expected.0.source_index(), "seed {seed}");
-            kept_lr += usize::from(expected.1 == KernelSet::Lr);
-            // The default and the `lr` kernels shape one tree.
-            let (same, choice) = srdh_stage(&scene.triangles, &sah, &rays, &hits, &config).unwrap();
-            assert!(same.nodes() == by_all.nodes() && choice.by_kernel_set.is_empty());
-            let lr_only = BakeConfig {
-                kernels: KernelSet::Lr,
-                ..both
-            };
-            let (_, choice) = srdh_stage(&scene.triangles, &sah, &rays, &hits, &lr_only).unwrap();
-            assert!(choice.by_kernel_set.is_empty() && choice.shaped_with == KernelSet::Lr);
-        }
-        // The seeds are chosen so that each shaping wins somewhere.
-        assert!(
-            (1..6).contains(&kept_lr),
-            "the lr-shaped tree was kept {kept_lr} times of 6"
-        );
-    }
-
-    /// The stage keeps the SAH tree with kernels chosen from the rays (the
-    /// `ordered` tree) exactly where it costs the training rays less than
-    /// the restructured tree, and reports both costs; `Fallback::None`
-    /// keeps the restructured tree.
-    #[test]
-    fn the_sah_tree_is_kept_where_the_training_rays_find_it_cheaper() {
-        let mut kept = 0;
-        for seed in 15..=18 {
-            let config = BakeConfig {
-                train_res: 8,
-                ..BakeConfig::default()
-            };
-            let (scene, sah, rays, hits) = trained_city(seed, &config);
-            let without = BakeConfig {
-                srdh: SrdhConfig {
-                    fallback: Fallback::None,
-                    ..config.srdh
-                },
-                ..config
-            };
-            let (restructured, choice) = srdh_stage(&scene.triangles, &sah, &rays, &hits, &without).unwrap();
-            assert!(choice.against_sah_tree.is_none() && !choice.kept_sah_tree);
-            let sah_ordered = ordered(&sah, &rays, &hits, &config);
-            // The costs as the paper's model gives them, not as the stage counts them.
-            let cost = |bvh: &Bvh| model_costs(bvh, &rays, &hits, config.costs()).iter().sum::<f64>();
-            let costs = (cost(&restructured), cost(&sah_ordered));
-            let (bvh, choice) = srdh_stage(&scene.triangles, &sah, &rays, &hits, &config).unwrap();
-            assert_eq!(choice.against_sah_tree, Some(costs), "seed {seed}");
-            assert_eq!(choice.kept_sah_tree, costs.1 < costs.0, "seed {seed}");
-            let expected = if choice.kept_sah_tree {
-                &sah_ordered
-            } else {
-                &restructured
-            };
-            assert!(bvh.nodes() == expected.nodes(), "seed {seed}");
-            assert_eq!(bvh.source_index(), expected.source_index(), "seed {seed}");
-            kept += usize::from(choice.kept_sah_tree);
-        }
-        // The seeds are chosen so that the fallback happens, and not always.
-        assert!((1..4).contains(&kept), "the SAH tree was kept {kept} times of 4");
-    }
-
-    /// A pre-render's rays, given, bake exactly the tree the pre-render does,
-    /// for every method; the times say where the rays came from.
-    #[test]
-    fn given_training_rays_bake_the_tree_their_render_bakes() {
-        let pre_render = BakeConfig {
-            train_res: 8,
-            ..BakeConfig::default()
-        };
-        let (scene, _, rays, hits) = trained_city(2, &pre_render);
-        for method in [Method::Sah, Method::Ordered, Method::Srdh] {
-            let config = BakeConfig { method, ..pre_render };
-            let (rendered, rendered_times) = bake_timed(&scene, &config).unwrap();
-            let (given, given_times) = bake_with_rays_timed(&scene.triangles, &rays, &config).unwrap();
-            assert!(given.nodes() == rendered.nodes(), "{method:?}");
-            assert_eq!(given.source_index(), rendered.source_index(), "{method:?}");
-            assert_eq!(given_times.train_rays_s, 0.0);
-            let counts = |t: &BakeTimes| (t.train_rays, t.train_rays_occluded);
-            assert_eq!(counts(&given_times), counts(&rendered_times), "{method:?}");
-            if method == Method::Sah {
-                assert_eq!(counts(&given_times), (0, 0));
-            } else {
-                assert_eq!(counts(&given_times), (rays.len(), hits.occluded_rays()));
-                assert!((1..rays.len()).contains(&hits.occluded_rays()), "{method:?}");
-            }
-        }
-        // Rays of nothing in the scene still bake a valid tree of it.
-        let elsewhere: Vec<Ray> = (0..50)
-            .map(|i| Ray::new([1e6 + i as f32, 1e6, 1e6], [0.0, 1.0, 0.0], 0.0, 1.0))
-            .collect();
-        let (bvh, times) =
-            bake_with_rays_timed(&scene.triangles, &elsewhere, &BakeConfig::default()).unwrap();
-        assert_eq!((times.train_rays, times.train_rays_occluded), (50, 0));
-        assert_eq!(bvh.triangles().len(), scene.triangles.len());
-    }
 
     #[test]
     fn every_method_bakes_empty_and_degenerate_scenes() {
@@ -523,7 +646,7 @@ mod tests {
                 camera,
                 lights: lights.clone(),
             };
-            for method in [Method::Sah, Method::Ordered, Method::Srdh] {
+            for method in Method::ALL {
                 let bvh = bake(
                     &scene,
                     &BakeConfig {

@@ -3,7 +3,7 @@
 
 use crate::tree::Bvh;
 use rkyv::util::AlignedVec;
-use srdh_core::blob::{header, payload_len, HEADER_LEN, MAX_PAYLOAD_LEN};
+use srdh_core::blob::{header, PayloadCounts, HEADER_LEN, MAX_PAYLOAD_LEN};
 use srdh_core::{BlobError, BvhSource, BvhView};
 use std::path::{Path, PathBuf};
 
@@ -58,18 +58,17 @@ pub enum BlobReadError {
     },
 }
 
-/// Check that a tree of `wide` wide nodes, `nodes` nodes and `triangles`
-/// triangles fits the format (its payload at most [`MAX_PAYLOAD_LEN`]
-/// bytes).
+/// Check that a blob of these counts fits the format (its payload at most
+/// [`MAX_PAYLOAD_LEN`] bytes).
 ///
 /// # Errors
 /// [`BlobWriteError::TooLarge`], naming the limit.
-pub fn check_fits(wide: usize, nodes: usize, triangles: usize) -> Result<(), BlobWriteError> {
-    let len = payload_len(wide, nodes, triangles);
+pub fn check_fits(counts: PayloadCounts) -> Result<(), BlobWriteError> {
+    let len = counts.payload_len();
     if len > MAX_PAYLOAD_LEN {
         return Err(BlobWriteError::TooLarge {
-            nodes,
-            triangles,
+            nodes: counts.nodes,
+            triangles: counts.triangles,
             message: format!(
                 "the payload would be {len} bytes, more than the format's limit of {MAX_PAYLOAD_LEN} bytes (2 GiB, rkyv's 32-bit relative pointers)"
             ),
@@ -81,25 +80,21 @@ pub fn check_fits(wide: usize, nodes: usize, triangles: usize) -> Result<(), Blo
 /// Encode `view` as a blob. The same tree always gives the same bytes.
 ///
 /// The archive is written straight after the header in one buffer of the
-/// exact size: the header is 32 bytes, a multiple of every alignment in the
+/// exact size: the header is 64 bytes, a multiple of every alignment in the
 /// archive, so the archive's bytes are the same as if it started at 0.
 ///
 /// # Errors
 /// [`BlobWriteError::TooLarge`] when the archive exceeds the format's limits
 /// (checked before anything is allocated).
 pub fn encode_blob(view: BvhView<'_>) -> Result<BlobBytes, BlobWriteError> {
-    let (wide, nodes, triangles) = (
-        view.wide_nodes().len(),
-        view.nodes().len(),
-        view.triangles().len(),
-    );
-    check_fits(wide, nodes, triangles)?;
+    let counts = PayloadCounts::of(&view);
+    check_fits(counts)?;
     let too_large = |e: rkyv::rancor::Error| BlobWriteError::TooLarge {
-        nodes,
-        triangles,
+        nodes: counts.nodes,
+        triangles: counts.triangles,
         message: e.to_string(),
     };
-    let len = payload_len(wide, nodes, triangles) as usize;
+    let len = counts.payload_len() as usize;
     let mut blob = BlobBytes::with_capacity(HEADER_LEN + len);
     blob.extend_from_slice(&[0; HEADER_LEN]);
     let mut blob = rkyv::api::high::to_bytes_in::<_, rkyv::rancor::Error>(&BvhSource::from(view), blob)
@@ -116,7 +111,8 @@ pub fn encode_blob(view: BvhView<'_>) -> Result<BlobBytes, BlobWriteError> {
 ///
 /// # Errors
 /// Encoding or I/O failures, naming the path.
-pub fn write_blob(path: &Path, bvh: &Bvh) -> Result<(), BlobWriteError> {
+pub fn write_blob(path: impl AsRef<Path>, bvh: &Bvh) -> Result<(), BlobWriteError> {
+    let path = path.as_ref();
     let blob = encode_blob(bvh.view())?;
     crate::atomic::write_atomic(path, |w| w.write_all(&blob)).map_err(|source| BlobWriteError::Io {
         path: path.to_owned(),
@@ -130,7 +126,8 @@ pub fn write_blob(path: &Path, bvh: &Bvh) -> Result<(), BlobWriteError> {
 ///
 /// # Errors
 /// I/O failures and every [`BlobError`], naming the path.
-pub fn read_blob(path: &Path) -> Result<BlobBytes, BlobReadError> {
+pub fn read_blob(path: impl AsRef<Path>) -> Result<BlobBytes, BlobReadError> {
+    let path = path.as_ref();
     let bytes = std::fs::read(path).map_err(|source| BlobReadError::Io {
         path: path.to_owned(),
         source,
@@ -162,7 +159,7 @@ mod tests {
             let blob = encode_blob(bvh.view()).unwrap();
             assert_eq!(
                 (blob.len() - HEADER_LEN) as u64,
-                payload_len(bvh.wide_nodes().len(), bvh.nodes().len(), n),
+                PayloadCounts::of(&bvh.view()).payload_len(),
                 "{n} triangles"
             );
             if let Err(e) = BvhView::from_bytes(&blob) {
@@ -173,11 +170,18 @@ mod tests {
 
     #[test]
     fn too_large_trees_are_rejected_naming_the_limit() {
-        // The largest single-leaf tree: 128 + 32 + 36·t + 32 <= i32::MAX.
-        let t = ((MAX_PAYLOAD_LEN - 192) / 36) as usize;
-        assert_eq!(t, 59_652_318);
-        assert!(check_fits(1, 1, t).is_ok());
-        let err = check_fits(1, 1, t + 1).unwrap_err();
+        let counts = |wide: usize, nodes: usize, triangles: usize| PayloadCounts {
+            wide,
+            nodes,
+            triangles,
+            ids: triangles,
+            provenance: 0,
+        };
+        // The largest single-leaf tree: 128 + 32 + (36 + 4)·t + 48 <= i32::MAX.
+        let t = ((MAX_PAYLOAD_LEN - 208) / 40) as usize;
+        assert_eq!(t, 53_687_085);
+        assert!(check_fits(counts(1, 1, t)).is_ok());
+        let err = check_fits(counts(1, 1, t + 1)).unwrap_err();
         assert!(matches!(err, BlobWriteError::TooLarge { nodes: 1, .. }), "{err}");
         let text = err.to_string();
         assert!(
@@ -185,16 +189,16 @@ mod tests {
             "{text}"
         );
         // Leaves of one triangle, every wide node of arity two (the most
-        // wide nodes a tree can have, t - 1): 228 bytes per triangle, so
-        // 9 418 788 triangles fit whatever the tree, one more may not.
-        let t = 9_418_788;
-        assert!(check_fits(t - 1, 2 * t - 1, t).is_ok());
-        assert!(check_fits(t, 2 * t + 1, t + 1).is_err());
+        // wide nodes a tree can have, t - 1): 232 bytes per triangle, so
+        // 9 256 395 triangles fit whatever the tree, one more may not.
+        let t = 9_256_395;
+        assert!(check_fits(counts(t - 1, 2 * t - 1, t)).is_ok());
+        assert!(check_fits(counts(t, 2 * t + 1, t + 1)).is_err());
         // The core's index limit is far beyond the payload limit, and the
         // size arithmetic saturates instead of wrapping.
         let most = srdh_core::MAX_TRIANGLES as usize;
-        assert!(check_fits(most, 2 * most, most).is_err());
-        assert_eq!(payload_len(usize::MAX, usize::MAX, usize::MAX), u64::MAX);
+        assert!(check_fits(counts(most, 2 * most, most)).is_err());
+        assert_eq!(counts(usize::MAX, usize::MAX, usize::MAX).payload_len(), u64::MAX);
     }
 
     /// A real blob at the limit: about 5 GB of memory and a minute, so only on
@@ -208,10 +212,13 @@ mod tests {
             let node = srdh_core::Node::leaf([0.0; 3], [1.0, 1.0, 0.0], 0, count as u32);
             Bvh::new(vec![node], vec![t; count], (0..count as u32).collect()).unwrap()
         };
-        let most = ((MAX_PAYLOAD_LEN - 192) / 36) as usize;
+        let most = ((MAX_PAYLOAD_LEN - 208) / 40) as usize;
         let bvh = leaf(most);
         let blob = encode_blob(bvh.view()).unwrap();
-        assert_eq!(blob.len() as u64, HEADER_LEN as u64 + payload_len(1, 1, most));
+        assert_eq!(
+            blob.len() as u64,
+            HEADER_LEN as u64 + PayloadCounts::of(&bvh.view()).payload_len()
+        );
         assert_eq!(BvhView::from_bytes(&blob).unwrap().triangles().len(), most);
         drop((blob, bvh));
         let err = encode_blob(leaf(most + 1).view()).unwrap_err();

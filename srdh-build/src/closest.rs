@@ -1,11 +1,13 @@
 //! Closest-hit traversal, for the primary rays that shadow rays start from.
 //!
 //! The core only answers "is anything in the way?"; making shadow rays needs
-//! the nearest surface along a camera ray. This is a plain front-to-back stack
-//! traversal over the same [`BvhView`]; speed matters little (one primary ray
-//! per pixel), determinism does.
+//! the nearest surface along a camera ray. This is the core's traversal
+//! ([`srdh_core::visit::traverse`]) front to back, each hit shrinking the
+//! segment; speed matters little (one primary ray per pixel), determinism
+//! does.
 
-use srdh_core::{BvhView, PreparedRay, Ray, MAX_DEPTH};
+use srdh_core::visit::{traverse, NearFirst, Step};
+use srdh_core::{BvhView, PreparedRay, Ray};
 
 /// The nearest intersection of a ray.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -24,60 +26,26 @@ pub struct Hit {
 /// [`Ray::is_traceable`]) hits nothing.
 #[must_use]
 pub fn closest_hit(bvh: &BvhView<'_>, ray: &Ray) -> Option<Hit> {
-    let nodes = bvh.nodes();
-    let triangles = bvh.triangles();
-    let mut prepared = PreparedRay::new(ray);
-    if nodes.is_empty() || !prepared.is_traceable() {
-        return None;
-    }
-    let mut segment = *ray;
     let mut best: Option<Hit> = None;
-    // Pending far children; the view proved the depth is below MAX_DEPTH, and
-    // an inner node at level L has at most L − 1 entries pending below it.
-    let mut stack = [0u32; MAX_DEPTH];
-    let mut len = 0usize;
-    let mut index = 0u32;
-    loop {
-        let node = &nodes[index as usize];
-        // `prepared` carries the shrunken `tmax`, so boxes beyond the best hit
-        // so far are culled here.
-        if prepared.hits_box(&node.min, &node.max) {
-            if node.is_leaf() {
-                let first = node.index;
-                for i in first..first + node.triangle_count() {
-                    let Some(t) = triangles[i as usize].intersect(&prepared) else {
-                        continue;
-                    };
-                    let better = match best {
-                        None => true,
-                        Some(b) => t < b.t || (t == b.t && i < b.triangle),
-                    };
-                    if better {
-                        best = Some(Hit { t, triangle: i });
-                        // Keep `tmax = t` (not just below it) so a triangle at
-                        // the same distance is still seen and the tie rule
-                        // applies. Re-preparing is cheap and rare.
-                        segment.tmax = t;
-                        prepared = PreparedRay::new(&segment);
-                    }
-                }
-            } else {
-                // Nearer child first on the node's kernel axis. On the split
-                // axis, which the SAH trees traced here store, the left child
-                // is the low side; any other axis only costs pruning.
-                let right_first = (prepared.negative_bits() >> node.axis_bits()) & 1;
-                stack[len] = node.index + 1 - right_first;
-                len += 1;
-                index = node.index + right_first;
-                continue;
+    traverse(
+        bvh,
+        &mut PreparedRay::new(ray),
+        &mut (),
+        &mut NearFirst,
+        |triangle, tested, ray| {
+            let Some(t) = tested.intersect(ray) else {
+                return Step::Continue;
+            };
+            if !best.is_none_or(|b| t < b.t || (t == b.t && triangle < b.triangle)) {
+                return Step::Continue;
             }
-        }
-        if len == 0 {
-            return best;
-        }
-        len -= 1;
-        index = stack[len];
-    }
+            best = Some(Hit { t, triangle });
+            // `tmax = t`, not below it, so that a triangle at the same distance
+            // is still seen and the tie rule applies.
+            Step::Shrink(t)
+        },
+    );
+    best
 }
 
 /// [`closest_hit`] by testing every triangle: the reference it is tested

@@ -10,7 +10,8 @@ use std::path::Path;
 /// # Errors
 /// The metadata's own error, or one that says "it is a directory, not a
 /// file" or "not a regular file".
-pub fn check_regular_file(path: &Path) -> io::Result<()> {
+pub fn check_regular_file(path: impl AsRef<Path>) -> io::Result<()> {
+    let path = path.as_ref();
     let meta = std::fs::metadata(path)?;
     if meta.is_dir() {
         return Err(io::Error::other("it is a directory, not a file"));

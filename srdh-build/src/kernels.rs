@@ -37,6 +37,19 @@ impl Default for Costs {
     }
 }
 
+/// What the cost model needs of a tree's leaves, for rays numbered by
+/// their position in the ray slice: `H(N, r)`, and the tests a leaf makes.
+/// Triangle leaves ([`HitIndex`]) are one kind; a top level's instances
+/// ([`crate::instances`]) are another.
+pub(crate) trait Leaves: Sync {
+    /// `H(node, ray)`: whether `ray` hits anything under node `node`.
+    fn hits_subtree(&self, node: u32, ray: u32) -> bool;
+
+    /// The tests, each priced `Costs::triangle_test`, that `ray` makes in
+    /// `leaf` once it has reached it (and its box test passed).
+    fn leaf_tests(&self, leaf: &Node, ray: u32) -> f64;
+}
+
 /// The rays' hits as positions in `bvh`'s triangle array, per ray ascending,
 /// and each node's triangle range: enough to answer `H(N, r)` by a binary
 /// search.
@@ -81,8 +94,9 @@ impl HitIndex {
             _ => &[],
         }
     }
+}
 
-    /// `H(node, ray)`.
+impl Leaves for HitIndex {
     fn hits_subtree(&self, node: u32, ray: u32) -> bool {
         let (lo, hi) = self.range[node as usize];
         let hits = self.hits(ray);
@@ -90,23 +104,23 @@ impl HitIndex {
         i < hits.len() && hits[i] < hi
     }
 
-    /// Triangle tests a leaf makes for `ray`: up to and including the first hit.
-    fn leaf_tests(&self, leaf: &Node, ray: u32) -> u32 {
+    /// Triangle tests up to and including the first hit.
+    fn leaf_tests(&self, leaf: &Node, ray: u32) -> f64 {
         let (lo, hi) = (leaf.index, leaf.index + leaf.triangle_count());
         let hits = self.hits(ray);
         let i = hits.partition_point(|&p| p < lo);
-        if i < hits.len() && hits[i] < hi {
+        f64::from(if i < hits.len() && hits[i] < hi {
             hits[i] - lo + 1
         } else {
             leaf.triangle_count()
-        }
+        })
     }
 }
 
-struct Solver<'a> {
+struct Solver<'a, L> {
     nodes: &'a [Node],
     rays: &'a [PreparedRay],
-    index: &'a HitIndex,
+    index: &'a L,
     kernels: Vec<AtomicU8>,
     /// Each node's kernel axis (index 0..3).
     axes: Vec<AtomicU8>,
@@ -117,7 +131,7 @@ struct Solver<'a> {
     costs: Costs,
 }
 
-impl Solver<'_> {
+impl<L: Leaves> Solver<'_, L> {
     fn kernel(&self, node: u32) -> Kernel {
         Kernel::from_bits(u32::from(self.kernels[node as usize].load(Ordering::Relaxed)))
     }
@@ -146,7 +160,7 @@ impl Solver<'_> {
         if node.is_leaf() {
             return cross
                 .iter()
-                .map(|&(r, _)| cb + self.costs.triangle_test * f64::from(self.index.leaf_tests(node, r)))
+                .map(|&(r, _)| cb + self.costs.triangle_test * self.index.leaf_tests(node, r))
                 .collect();
         }
         let children = [node.index, node.index + 1];
@@ -258,35 +272,27 @@ impl Solver<'_> {
     }
 }
 
-fn solver<'a>(
-    bvh: &'a Bvh,
+fn solver<'a, L: Leaves>(
+    nodes: &'a [Node],
     rays: &'a [PreparedRay],
-    index: &'a HitIndex,
+    index: &'a L,
     set: Option<KernelSet>,
     costs: Costs,
-) -> Solver<'a> {
+) -> Solver<'a, L> {
     Solver {
-        nodes: bvh.nodes(),
+        nodes,
         rays,
         index,
-        kernels: bvh
-            .nodes()
-            .iter()
-            .map(|n| AtomicU8::new(n.kernel() as u8))
-            .collect(),
-        axes: bvh
-            .nodes()
-            .iter()
-            .map(|n| AtomicU8::new(n.axis_bits() as u8))
-            .collect(),
-        informed: bvh.nodes().iter().map(|_| AtomicBool::new(false)).collect(),
+        kernels: nodes.iter().map(|n| AtomicU8::new(n.kernel() as u8)).collect(),
+        axes: nodes.iter().map(|n| AtomicU8::new(n.axis_bits() as u8)).collect(),
+        informed: nodes.iter().map(|_| AtomicBool::new(false)).collect(),
         set,
         costs,
     }
 }
 
-fn root_rays(bvh: &Bvh, rays: &[PreparedRay]) -> Vec<u32> {
-    let Some(root) = bvh.nodes().first() else {
+fn root_rays(nodes: &[Node], rays: &[PreparedRay]) -> Vec<u32> {
+    let Some(root) = nodes.first() else {
         return Vec::new();
     };
     (0..rays.len() as u32)
@@ -332,11 +338,30 @@ pub fn choose_kernels(
     let prepared: Vec<PreparedRay> = rays.par_iter().map(PreparedRay::new).collect();
     // Kernels change between passes; the tree, and so the hits' positions, do not.
     let index = HitIndex::new(bvh, hits);
+    let chosen = choose_orders(bvh.nodes(), &prepared, &index, set, costs, passes);
+    bvh.set_kernels_on(|i, _| chosen[i]);
+}
+
+/// [`choose_kernels`] over any kind of leaves: each node's (kernel, kernel
+/// axis), by node index, starting from those `nodes` carry.
+pub(crate) fn choose_orders(
+    nodes: &[Node],
+    prepared: &[PreparedRay],
+    index: &impl Leaves,
+    set: KernelSet,
+    costs: Costs,
+    passes: usize,
+) -> Vec<(Kernel, Axis)> {
+    if nodes.is_empty() {
+        return Vec::new();
+    }
     // The solver's kernels are the tree's, carried from pass to pass.
-    let s = solver(bvh, &prepared, &index, Some(set), costs);
-    let cross: Vec<(u32, bool)> = root_rays(bvh, &prepared).into_iter().map(|r| (r, true)).collect();
+    let s = solver(nodes, prepared, index, Some(set), costs);
+    let cross: Vec<(u32, bool)> = root_rays(nodes, prepared)
+        .into_iter()
+        .map(|r| (r, true))
+        .collect();
     let nearer_first = set.kernels().contains(&Kernel::FrontToBack);
-    let nodes = bvh.nodes();
     for _ in 0..passes {
         for informed in &s.informed {
             informed.store(false, Ordering::Relaxed);
@@ -363,10 +388,9 @@ pub fn choose_kernels(
             }
         }
     }
-    let chosen: Vec<(Kernel, Axis)> = (0..nodes.len() as u32)
+    (0..nodes.len() as u32)
         .map(|n| (s.kernel(n), s.axis(n)))
-        .collect();
-    bvh.set_kernels_on(|i, _| chosen[i]);
+        .collect()
 }
 
 /// `C(root, r)` of the cost model for every ray, under the tree's kernels
@@ -375,10 +399,22 @@ pub fn choose_kernels(
 #[must_use]
 pub fn model_costs(bvh: &Bvh, rays: &[Ray], hits: &AllHits, costs: Costs) -> Vec<f64> {
     let prepared: Vec<PreparedRay> = rays.par_iter().map(PreparedRay::new).collect();
-    let index = HitIndex::new(bvh, hits);
-    let s = solver(bvh, &prepared, &index, None, costs);
-    let cross: Vec<(u32, bool)> = root_rays(bvh, &prepared).into_iter().map(|r| (r, true)).collect();
-    let crossing = if bvh.nodes().is_empty() {
+    model_costs_of(bvh.nodes(), &prepared, &HitIndex::new(bvh, hits), costs)
+}
+
+/// [`model_costs`] over any kind of leaves.
+pub(crate) fn model_costs_of(
+    nodes: &[Node],
+    prepared: &[PreparedRay],
+    index: &impl Leaves,
+    costs: Costs,
+) -> Vec<f64> {
+    let s = solver(nodes, prepared, index, None, costs);
+    let cross: Vec<(u32, bool)> = root_rays(nodes, prepared)
+        .into_iter()
+        .map(|r| (r, true))
+        .collect();
+    let crossing = if nodes.is_empty() {
         Vec::new()
     } else {
         s.solve(0, &cross)
@@ -386,7 +422,7 @@ pub fn model_costs(bvh: &Bvh, rays: &[Ray], hits: &AllHits, costs: Costs) -> Vec
     let mut out: Vec<f64> = prepared
         .iter()
         .map(|r| {
-            if r.is_traceable() && !bvh.nodes().is_empty() {
+            if r.is_traceable() && !nodes.is_empty() {
                 costs.box_test
             } else {
                 0.0

@@ -207,7 +207,8 @@ pub fn parse_rays_copied(bytes: &[u8]) -> Result<Vec<Ray>, FormatError> {
 /// [`RayFileError::Read`] when the file cannot be read, and
 /// [`RayFileError::Format`] with the [`FormatError`] when it is not a valid
 /// ray file; both name `path`.
-pub fn read_rays(path: &Path) -> Result<Vec<Ray>, RayFileError> {
+pub fn read_rays(path: impl AsRef<Path>) -> Result<Vec<Ray>, RayFileError> {
+    let path = path.as_ref();
     let read_err = |source| RayFileError::Read {
         path: path.to_owned(),
         source,
@@ -273,7 +274,8 @@ pub fn encode_rays(rays: &[Ray]) -> Result<Vec<u8>, FormatError> {
 /// # Errors
 /// [`RayFileError::Format`] with [`FormatError::TooManyRays`] beyond
 /// `u32::MAX` rays, [`RayFileError::Write`] on I/O failure.
-pub fn write_rays(path: &Path, rays: &[Ray]) -> Result<(), RayFileError> {
+pub fn write_rays(path: impl AsRef<Path>, rays: &[Ray]) -> Result<(), RayFileError> {
+    let path = path.as_ref();
     let count = u32::try_from(rays.len()).map_err(|_| RayFileError::Format {
         path: path.to_owned(),
         source: FormatError::TooManyRays { count: rays.len() },
@@ -308,7 +310,8 @@ pub fn parse_occ(bytes: &[u8]) -> Result<Vec<bool>, FormatError> {
 ///
 /// # Errors
 /// [`RayFileError::Read`] and [`RayFileError::Format`], naming `path`.
-pub fn read_occ(path: &Path) -> Result<Vec<bool>, RayFileError> {
+pub fn read_occ(path: impl AsRef<Path>) -> Result<Vec<bool>, RayFileError> {
+    let path = path.as_ref();
     let bytes = std::fs::read(path).map_err(|source| RayFileError::Read {
         path: path.to_owned(),
         source,
@@ -323,7 +326,8 @@ pub fn read_occ(path: &Path) -> Result<Vec<bool>, RayFileError> {
 ///
 /// # Errors
 /// [`RayFileError::Write`] on I/O failure.
-pub fn write_occ(path: &Path, answers: &[bool]) -> Result<(), RayFileError> {
+pub fn write_occ(path: impl AsRef<Path>, answers: &[bool]) -> Result<(), RayFileError> {
+    let path = path.as_ref();
     write_atomic(path, |w| {
         let bytes: Vec<u8> = answers.iter().map(|&a| u8::from(a)).collect();
         w.write_all(&bytes)
@@ -491,7 +495,7 @@ mod tests {
         assert!(matches!(err, RayFileError::Read { .. }), "{err}");
         assert!(err.to_string().contains("missing.rays"), "{err}");
 
-        let err = write_rays(&dir.path().join("no/dir/x.rays"), &rays).unwrap_err();
+        let err = write_rays(dir.path().join("no/dir/x.rays"), &rays).unwrap_err();
         assert!(matches!(err, RayFileError::Write { .. }), "{err}");
     }
 

@@ -4,11 +4,14 @@
 
 use crate::allhits::AllHits;
 use crate::bake::{ordered, BakeConfig};
+use crate::provenance::{Provenance, REFIT};
 use crate::raygen::splitmix64;
+use crate::srdh::KernelSet;
 use crate::tree::Bvh;
 use crate::wide::WideOpening;
 use rayon::prelude::*;
 use serde::Serialize;
+use srdh_core::refit::{RefitKernels, RefitOptions};
 use srdh_core::{occluded_counted, occluded_counted_with_order, Axis, Kernel, Ray, TraversalStats, Triangle};
 use std::time::Instant;
 
@@ -144,7 +147,7 @@ pub fn with_fixed_order(bvh: &Bvh, kernel: Kernel) -> Bvh {
 
 /// Box plus triangle tests per ray of `rays` through `bvh`'s binary tree
 /// under its own kernels (the cost the SRDH evaluation compares, as
-/// [`count`](crate::eval::count) gives it, without tracing the wide tree).
+/// srdh-eval's `eval::count` gives it, without tracing the wide tree).
 #[must_use]
 pub fn cost_per_ray(bvh: &Bvh, rays: &[Ray]) -> f64 {
     priced(rays, |ray| occluded_counted(&bvh.view(), ray).1)
@@ -188,8 +191,42 @@ fn priced(rays: &[Ray], trace: impl Fn(&Ray) -> TraversalStats + Sync) -> f64 {
 /// every ray set), so where `bvh` under a fixed order costs `rays` less,
 /// that order is kept instead, and named: a refit never costs its own rays
 /// more than its input under any fixed order.
+///
+/// The wide nodes then open by the new rays' visits where `config`'s do
+/// ([`WideOpening::Rays`], the default), as a trained bake's: see
+/// [`RefitWide`].
 #[must_use]
 pub fn refit_tree(bvh: &Bvh, rays: &[Ray], config: &BakeConfig) -> (Bvh, Option<Kernel>) {
+    refit_tree_with(bvh, rays, config, RefitWide::Reopen)
+}
+
+/// What a refit does with the wide nodes. Either way the binary tree, its
+/// costs and the answers are the same.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RefitWide {
+    /// Open them again by the new rays' visits where the configuration's
+    /// wide nodes open by rays ([`WideOpening::Rays`]), as a trained bake
+    /// does: on moved setups of sibenik, conference and crytek_sponza, up
+    /// to 21% fewer wide nodes and triangles per ray than [`RefitWide::Keep`]
+    /// (docs/results.md). [`refit_tree`] and `srdh refit` do.
+    Reopen,
+    /// Keep the input's wide shape (a loaded blob's, [`Bvh::from_view`]),
+    /// only their child orders following the new kernels: what
+    /// [`srdh_core::refit::refit_in_place`] does to a blob in place, which
+    /// cannot change the number of wide nodes. With
+    /// [`core_options`]`(config)` the two write the same bytes (a workspace
+    /// test checks it).
+    Keep,
+}
+
+/// [`refit_tree`], with the wide nodes as `wide` says.
+#[must_use]
+pub fn refit_tree_with(
+    bvh: &Bvh,
+    rays: &[Ray],
+    config: &BakeConfig,
+    wide: RefitWide,
+) -> (Bvh, Option<Kernel>) {
     let hits = AllHits::trace(bvh, rays);
     let refitted = ordered(bvh, rays, &hits, config);
     let mut best = (cost_per_ray(&refitted, rays), None);
@@ -205,10 +242,30 @@ pub fn refit_tree(bvh: &Bvh, rays: &[Ray], config: &BakeConfig) -> (Bvh, Option<
     };
     // The wide nodes follow the new rays' paths as a trained bake's do; the
     // binary tree, its costs and the answers stay.
-    if config.wide_opening == WideOpening::Rays {
+    if wide == RefitWide::Reopen && config.wide_opening == WideOpening::Rays {
         tree.collapse_by_visits(rays);
     }
     (tree, kernel)
+}
+
+/// The options of [`srdh_core::refit::refit_in_place`] that refit as
+/// [`refit_tree_with`] does with `config` and [`RefitWide::Keep`]: its
+/// kernels and passes. `None` when
+/// `config` prices box or triangle tests at other than one each, which the
+/// run-time refit does not.
+#[must_use]
+pub fn core_options(config: &BakeConfig) -> Option<RefitOptions> {
+    let costs = config.costs();
+    if costs.box_test != 1.0 || costs.triangle_test != 1.0 {
+        return None;
+    }
+    Some(RefitOptions {
+        kernels: match config.srdh.kernels {
+            KernelSet::Lr => RefitKernels::LeftRight,
+            KernelSet::All => RefitKernels::All,
+        },
+        passes: u32::try_from(config.kernel_passes).unwrap_or(u32::MAX),
+    })
 }
 
 /// Of `candidates`, the one cheapest on `rays` (the first of equals), with
@@ -334,7 +391,7 @@ pub fn refit(
     let select_ms = start.elapsed().as_secs_f64() * 1e3;
     let kept = candidates[chosen];
     let refit_kept_fixed = refits.iter().map(|(_, k)| k.map(Kernel::name)).collect();
-    let bvh = match kept.order {
+    let mut bvh = match kept.order {
         Order::Refitted => refits
             .into_iter()
             .nth(kept.input)
@@ -342,6 +399,31 @@ pub fn refit(
             .ok_or(RefitError::NoInput)?,
         Order::Fixed(kernel) => with_fixed_order(inputs[kept.input], kernel),
     };
+    // The kept input's record, and this refit after it.
+    let mut provenance = Provenance::parse(bvh.provenance());
+    let how = match kept.order {
+        Order::Refitted => format!(
+            "input {} refitted, its kernels and leaf orders re-chosen from {} new rays",
+            kept.input,
+            train.len()
+        ),
+        Order::Fixed(kernel) => format!("input {} with every inner node {}", kept.input, kernel.name()),
+    };
+    provenance.push(
+        REFIT,
+        format!(
+            "{how}: the cheapest of {} candidates on {} validation rays ({}), {:.2} tests per ray",
+            candidates.len(),
+            validate.len(),
+            if validate_split {
+                "split off the new rays"
+            } else {
+                "given"
+            },
+            kept.cost_per_ray
+        ),
+    );
+    bvh.set_provenance(provenance.to_text());
     Ok(Refitted {
         bvh,
         report: RefitReport {
@@ -360,60 +442,6 @@ pub fn refit(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::eval::count;
-    use crate::raygen::shadow_rays;
-    use crate::sah::build_sah;
-    use crate::scene::Scene;
-
-    /// A city, its SAH and SRDH trees, and the 12×12 rays of a camera turned
-    /// away from the one the SRDH tree was trained on.
-    fn moved_city() -> (Scene, Bvh, Bvh, Vec<Ray>) {
-        let scene = crate::procedural::city(4000, 3);
-        let config = BakeConfig {
-            train_res: 8,
-            ..BakeConfig::default()
-        };
-        let sah = build_sah(&scene.triangles, &config.srdh.sah).unwrap();
-        let srdh = crate::bake::bake(&scene, &config).unwrap();
-        let mut moved = scene.clone();
-        let c = &mut moved.camera;
-        // Half-way to the target, looking past it.
-        for a in 0..3 {
-            c.eye[a] += 0.5 * (c.target[a] - c.eye[a]);
-        }
-        c.target[0] += 0.3 * (c.target[0] - c.eye[0]).abs().max(1.0);
-        let rays = shadow_rays(&moved, &sah.view(), 12, 5);
-        (scene, sah, srdh, rays)
-    }
-
-    /// On the rays it was refitted from, a refitted tree never costs more
-    /// than the same tree under any fixed order: exact counts, so `<=`.
-    #[test]
-    fn a_refit_never_costs_its_own_rays_more_than_a_fixed_order() {
-        let (_, sah, srdh, rays) = moved_city();
-        assert!(rays.len() > 100);
-        let config = BakeConfig::default();
-        for tree in [&sah, &srdh] {
-            let (refitted, kept_fixed) = refit_tree(tree, &rays, &config);
-            // Here the re-choice itself wins, not the fallback below.
-            assert_eq!(kept_fixed, None);
-            let cost = cost_per_ray(&refitted, &rays);
-            assert_eq!(cost, count(&refitted.view(), &rays).0.cost_per_ray());
-            for kernel in Kernel::ALL {
-                let fixed = count(&with_fixed_order(tree, kernel).view(), &rays)
-                    .0
-                    .cost_per_ray();
-                assert_eq!(fixed_cost_per_ray(tree, kernel, &rays), fixed, "{kernel}");
-                assert!(cost <= fixed, "{cost} > {fixed} under {kernel}");
-            }
-            // The tree is the input's: same boxes, same leaves.
-            let shape =
-                |b: &Bvh| -> Vec<_> { b.nodes().iter().map(|n| (n.min, n.max, n.is_leaf())).collect() };
-            assert_eq!(shape(&refitted), shape(tree));
-            // And every answer the same.
-            assert_eq!(count(&refitted.view(), &rays).1, count(&tree.view(), &rays).1);
-        }
-    }
 
     /// Most-hit-first is not the best leaf order for every ray set: where
     /// the input's order under a fixed kernel costs the rays less, the refit
@@ -444,57 +472,5 @@ mod tests {
         let mut by_hits = bvh.clone();
         by_hits.order_leaves_by_hits(&AllHits::trace(&bvh, &rays));
         assert_eq!(cost_per_ray(&by_hits, &rays), (5.0 + 3.0 + 2.0 * 3.0) / 5.0);
-    }
-
-    /// The kept candidate is the cheapest on the validation rays, its tree
-    /// the candidate's; the default validation is the hashed half of NEW.
-    #[test]
-    fn refit_keeps_the_candidate_cheapest_on_the_validation_rays() {
-        let (_, sah, srdh, rays) = moved_city();
-        let config = BakeConfig::default();
-        let out = refit(&[&srdh, &sah], &rays, None, &config).unwrap();
-        let r = &out.report;
-        assert!(r.validate_split);
-        let (train, validate) = split_validation(&rays);
-        assert_eq!((r.train_rays, r.validate_rays), (train.len(), validate.len()));
-        assert_eq!(train.len() + validate.len(), rays.len());
-        assert_eq!(r.candidates.len(), 10);
-        let least = r
-            .candidates
-            .iter()
-            .map(|c| c.cost_per_ray)
-            .fold(f64::MAX, f64::min);
-        assert_eq!(r.candidates[r.chosen].cost_per_ray, least);
-        assert_eq!(cost_per_ray(&out.bvh, &validate), least);
-        // Given validation rays are used as given, and the refit sees all of NEW.
-        let given = refit(&[&sah], &rays, Some(&rays), &config).unwrap();
-        assert!(!given.report.validate_split);
-        assert_eq!(given.report.train_rays, rays.len());
-        // Refitting again repeats exactly.
-        let again = refit(&[&srdh, &sah], &rays, None, &config).unwrap();
-        assert_eq!(again.report.candidates, r.candidates);
-        assert!(again.bvh.nodes() == out.bvh.nodes());
-    }
-
-    #[test]
-    fn inputs_of_other_triangles_or_no_rays_are_refused() {
-        let (scene, sah, srdh, rays) = moved_city();
-        let config = BakeConfig::default();
-        let fewer = build_sah(&scene.triangles[1..], &config.srdh.sah).unwrap();
-        let err = refit(&[&srdh, &fewer], &rays, None, &config).unwrap_err();
-        assert!(matches!(err, RefitError::TriangleCount { index: 1, .. }), "{err}");
-        let mut moved = scene.triangles.clone();
-        moved[7].v[0][1] += 1.0;
-        let other = build_sah(&moved, &config.srdh.sah).unwrap();
-        let err = refit(&[&sah, &other], &rays, None, &config).unwrap_err();
-        assert_eq!(err, RefitError::TrianglesDiffer { index: 1 });
-        assert!(err.to_string().contains("other triangles"), "{err}");
-        assert_eq!(refit(&[], &rays, None, &config).unwrap_err(), RefitError::NoInput);
-        assert!(matches!(
-            refit(&[&sah], &rays[..1], None, &config).unwrap_err(),
-            RefitError::NoRays(_)
-        ));
-        // The same triangles in another tree's order are one scene.
-        assert!(check_same_triangles(&[&sah, &srdh]).is_ok());
     }
 }

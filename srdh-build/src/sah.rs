@@ -31,18 +31,23 @@ pub struct SahConfig {
     pub kernel: Kernel,
 }
 
-impl Default for SahConfig {
+impl SahConfig {
     /// 32 bins; box and triangle tests cost the same, which is the cost the
     /// evaluation counts (nodes + triangle tests per ray); leaves of at most 8.
+    pub const DEFAULT: SahConfig = SahConfig {
+        bins: 32,
+        traversal_cost: 1.0,
+        triangle_cost: 1.0,
+        max_leaf_size: 8,
+        max_depth: MAX_DEPTH,
+        kernel: Kernel::LeftFirst,
+    };
+}
+
+impl Default for SahConfig {
+    /// [`SahConfig::DEFAULT`].
     fn default() -> Self {
-        SahConfig {
-            bins: 32,
-            traversal_cost: 1.0,
-            triangle_cost: 1.0,
-            max_leaf_size: 8,
-            max_depth: MAX_DEPTH,
-            kernel: Kernel::LeftFirst,
-        }
+        SahConfig::DEFAULT
     }
 }
 
@@ -64,9 +69,16 @@ pub enum BuildError {
         /// Input position of the triangle.
         index: usize,
     },
+    /// A triangle of an indexed mesh refers to a position the mesh does
+    /// not have ([`bake_indexed`](crate::bake::bake_indexed)).
+    #[error(transparent)]
+    Index(#[from] crate::bake::IndexError),
     /// A parameter is out of range.
     #[error("invalid build parameter: {0}")]
     InvalidConfig(String),
+    /// Two settings contradict each other.
+    #[error("conflicting build settings: {0}")]
+    Conflict(#[from] crate::srdh::ConfigConflict),
     /// `max_depth` levels cannot hold the triangles in leaves of `max_leaf_size`.
     #[error("{triangles} triangles do not fit in {max_depth} levels of leaves of at most {max_leaf_size}")]
     DepthTooSmall {

@@ -1,6 +1,8 @@
 //! Scenes: triangles, a camera and lights, as `scene.toml` describes them
-//! (`FORMATS.md` in the shared data fixes the format).
+//! (`FORMATS.md` in the shared data fixes the format), and the meshes they
+//! name: OBJ here, glTF in [`crate::gltf`].
 
+use crate::gltf::GltfError;
 use glam::DVec3;
 use serde::Deserialize;
 use srdh_core::Triangle;
@@ -93,14 +95,14 @@ impl fmt::Display for At<'_> {
     }
 }
 
-/// Where in an OBJ file a [`tobj::LoadError`] arose.
+/// Where in an OBJ file an [`ObjProblem`] arose.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ObjLocation {
     /// The line that failed to parse.
     Line(usize),
-    /// tobj checks face indices only when it closes a group (at the next `g`,
-    /// `o` or `usemtl` line, or the end of the file): the bad face is in the
-    /// group that ends at this line.
+    /// The OBJ parser checks face indices only when it closes a group (at
+    /// the next `g`, `o` or `usemtl` line, or the end of the file): the bad
+    /// face is in the group that ends at this line.
     GroupEndingAt(usize),
 }
 
@@ -109,6 +111,83 @@ impl fmt::Display for ObjLocation {
         match self {
             ObjLocation::Line(line) => write!(f, "line {line}"),
             ObjLocation::GroupEndingAt(line) => write!(f, "a face of the group ending at line {line}"),
+        }
+    }
+}
+
+/// What the OBJ parser found wrong: the project's own names for the
+/// parser's errors, so that no parser type is part of this API.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ObjProblem {
+    /// A line holds a character the format does not allow.
+    #[error("unrecognized character")]
+    UnrecognizedCharacter,
+    /// A `v` line whose numbers do not parse.
+    #[error("position parse error")]
+    Position,
+    /// A `v` line whose `w` is zero.
+    #[error("position scaled by a zero w")]
+    ScalingByZero,
+    /// A `v` line whose colour has too many or too few components.
+    #[error("vertex colour parse error")]
+    Color,
+    /// A `vn` line whose numbers do not parse.
+    #[error("normal parse error")]
+    Normal,
+    /// A `vt` line whose numbers do not parse.
+    #[error("texture coordinate parse error")]
+    TexCoord,
+    /// An `f` line that does not parse.
+    #[error("face parse error")]
+    Face,
+    /// A `mtllib` or `usemtl` line that does not parse.
+    #[error("material parse error")]
+    Material,
+    /// An `o` or `g` line without a valid name.
+    #[error("invalid object name")]
+    ObjectName,
+    /// A face the triangulation cannot split.
+    #[error("invalid polygon")]
+    Polygon,
+    /// A face refers to a position the file does not define.
+    #[error("face vertex index out of bounds")]
+    FaceVertexOutOfBounds,
+    /// A face refers to a texture coordinate the file does not define.
+    #[error("face texture coordinate index out of bounds")]
+    FaceTexCoordOutOfBounds,
+    /// A face refers to a normal the file does not define.
+    #[error("face normal index out of bounds")]
+    FaceNormalOutOfBounds,
+    /// A face refers to a vertex colour the file does not define.
+    #[error("face vertex colour index out of bounds")]
+    FaceColorOutOfBounds,
+    /// Reading the text failed, or the parser gave no reason.
+    #[error("read error")]
+    Read,
+}
+
+impl ObjProblem {
+    /// The project's name for one of the parser's errors, and whether the
+    /// parser reports it only when the face's group ends.
+    fn of(error: &tobj::LoadError) -> (ObjProblem, bool) {
+        use tobj::LoadError as E;
+        match error {
+            E::UnrecognizedCharacter => (ObjProblem::UnrecognizedCharacter, false),
+            E::PositionParseError => (ObjProblem::Position, false),
+            E::ScalingByZeroError => (ObjProblem::ScalingByZero, false),
+            E::ColorParseError => (ObjProblem::Color, false),
+            E::NormalParseError => (ObjProblem::Normal, false),
+            E::TexcoordParseError => (ObjProblem::TexCoord, false),
+            E::FaceParseError => (ObjProblem::Face, false),
+            E::MaterialParseError => (ObjProblem::Material, false),
+            E::InvalidObjectName => (ObjProblem::ObjectName, false),
+            E::InvalidPolygon => (ObjProblem::Polygon, true),
+            E::FaceVertexOutOfBounds => (ObjProblem::FaceVertexOutOfBounds, true),
+            E::FaceTexCoordOutOfBounds => (ObjProblem::FaceTexCoordOutOfBounds, true),
+            E::FaceNormalOutOfBounds => (ObjProblem::FaceNormalOutOfBounds, true),
+            E::FaceColorOutOfBounds => (ObjProblem::FaceColorOutOfBounds, true),
+            _ => (ObjProblem::Read, false),
         }
     }
 }
@@ -159,10 +238,10 @@ pub enum SceneError {
         /// What is wrong with it.
         reason: String,
     },
-    /// The mesh file could not be read.
+    /// The mesh file (or a file it refers to) could not be read.
     #[error("cannot read mesh {}: {source}", path.display())]
     MeshRead {
-        /// The OBJ file.
+        /// The mesh file.
         path: PathBuf,
         /// The I/O error.
         source: io::Error,
@@ -176,14 +255,22 @@ pub enum SceneError {
         line: usize,
     },
     /// The OBJ parser rejected the mesh.
-    #[error("{}: {location}: {source}", path.display())]
+    #[error("{}: {location}: {problem}", path.display())]
     Obj {
         /// The OBJ file.
         path: PathBuf,
         /// Where.
         location: ObjLocation,
-        /// tobj's error.
-        source: tobj::LoadError,
+        /// What is wrong.
+        problem: ObjProblem,
+    },
+    /// The glTF file (`.gltf` or `.glb`) cannot be loaded.
+    #[error("{}: {source}", path.display())]
+    Gltf {
+        /// The glTF file.
+        path: PathBuf,
+        /// What is wrong, and where in the file.
+        source: GltfError,
     },
     /// A face refers to a texture coordinate or normal (or position) by an
     /// index no file can satisfy: 0, a relative index reaching before the
@@ -206,13 +293,13 @@ pub enum SceneError {
     /// surfaces and do not count).
     #[error("{}: the mesh has no triangles", path.display())]
     EmptyMesh {
-        /// The OBJ file.
+        /// The mesh file.
         path: PathBuf,
     },
     /// A triangle has a NaN or infinite coordinate.
     #[error("{}: triangle {triangle} (counting from 0 in file order) has a non-finite vertex {vertex:?}", path.display())]
     NonFiniteVertex {
-        /// The OBJ file.
+        /// The mesh file.
         path: PathBuf,
         /// Index of the triangle in the loaded triangle list.
         triangle: usize,
@@ -226,12 +313,26 @@ pub enum SceneError {
         path.display()
     )]
     VertexOutOfRange {
-        /// The OBJ file.
+        /// The mesh file.
         path: PathBuf,
         /// Index of the triangle in the loaded triangle list.
         triangle: usize,
         /// The offending vertex.
         vertex: [f32; 3],
+    },
+    /// Rendering rays from the scene needs a camera, and the file gives
+    /// none (a `scene.toml` without `[camera]`, or a bare mesh).
+    #[error("{} gives no camera, which rendering rays from the scene needs (a scene.toml's [camera] table)", path.display())]
+    NoCamera {
+        /// The `scene.toml` or bare mesh.
+        path: PathBuf,
+    },
+    /// Rendering shadow rays needs at least one light, and the file gives
+    /// none (a `scene.toml` without `[[lights]]`, or a bare mesh).
+    #[error("{} gives no lights, which rendering shadow rays from the scene needs (a scene.toml's [[lights]] tables)", path.display())]
+    NoLights {
+        /// The `scene.toml` or bare mesh.
+        path: PathBuf,
     },
 }
 
@@ -247,9 +348,10 @@ pub struct SceneDescription {
     /// The mesh path as written in the file (relative to the file's directory
     /// unless absolute).
     pub mesh: PathBuf,
-    /// The camera.
-    pub camera: Camera,
-    /// The lights, in file order.
+    /// The camera, if the file gives one (only rendering needs it).
+    pub camera: Option<Camera>,
+    /// The lights, in file order; none if the file gives none (only
+    /// rendering needs them).
     pub lights: Vec<Light>,
 }
 
@@ -260,9 +362,8 @@ pub struct SceneDescription {
 #[serde(deny_unknown_fields)]
 struct SceneToml {
     mesh: Spanned<String>,
-    camera: CameraToml,
-    // Optional here only so that a missing list gets the same "at least one
-    // light" message as an empty one.
+    // Both needed only by what renders rays from the scene.
+    camera: Option<CameraToml>,
     lights: Option<Spanned<Vec<Spanned<LightToml>>>>,
 }
 
@@ -287,6 +388,162 @@ struct LightToml {
     edge_v: Option<Spanned<[f64; 3]>>,
 }
 
+/// A value no camera or light can have: which field, and why.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{field}: {reason}")]
+pub struct ValueError {
+    /// The field, as `scene.toml` names it: `eye`, `target`, `up`,
+    /// `fov_y_deg`, `position`, `corner`, `edge_u` or `edge_v`.
+    pub field: &'static str,
+    /// What is wrong with it.
+    pub reason: String,
+}
+
+impl ValueError {
+    fn new(field: &'static str, reason: impl Into<String>) -> ValueError {
+        ValueError {
+            field,
+            reason: reason.into(),
+        }
+    }
+}
+
+/// `v`, if every coordinate is finite in single precision (rays are).
+fn single_precision(field: &'static str, v: [f64; 3]) -> Result<[f64; 3], ValueError> {
+    if v.iter().all(|&x| x.is_finite() && x.abs() <= f64::from(f32::MAX)) {
+        Ok(v)
+    } else {
+        Err(ValueError::new(
+            field,
+            format!("{v:?} is not finite in single precision"),
+        ))
+    }
+}
+
+impl Camera {
+    /// The up hint of a camera given only by eye and target (`srdh bake
+    /// --camera`, [`Camera::framing`]): +y, as in glTF.
+    pub const DEFAULT_UP: [f64; 3] = [0.0, 1.0, 0.0];
+    /// The field of view of a camera given only by eye and target, degrees.
+    pub const DEFAULT_FOV_Y_DEG: f64 = 60.0;
+
+    /// A camera, checked as a `scene.toml`'s: every coordinate finite in
+    /// single precision, `0 < fov_y_deg < 180`, `eye ≠ target`, and `up`
+    /// not parallel to the view direction.
+    ///
+    /// # Errors
+    /// A [`ValueError`] naming the first field that fails.
+    pub fn new(eye: [f64; 3], target: [f64; 3], up: [f64; 3], fov_y_deg: f64) -> Result<Camera, ValueError> {
+        let eye = single_precision("eye", eye)?;
+        let target = single_precision("target", target)?;
+        let up = single_precision("up", up)?;
+        if !(fov_y_deg > 0.0 && fov_y_deg < 180.0) {
+            return Err(ValueError::new(
+                "fov_y_deg",
+                format!("{fov_y_deg} is not strictly between 0 and 180 degrees"),
+            ));
+        }
+        // In f64 so that these checks do not themselves overflow or underflow.
+        let forward = dvec(target) - dvec(eye);
+        if forward == DVec3::ZERO {
+            return Err(ValueError::new(
+                "target",
+                "equals the eye, so there is no viewing direction",
+            ));
+        }
+        // The sine of the angle between up and the view direction; the camera
+        // basis needs `forward × up` to have a direction.
+        let sine = forward.normalize().cross(dvec(up).normalize_or_zero()).length();
+        if sine < 1e-6 {
+            return Err(ValueError::new(
+                "up",
+                "is zero or parallel to the viewing direction (target − eye)",
+            ));
+        }
+        Ok(Camera {
+            eye,
+            target,
+            up,
+            fov_y_deg,
+        })
+    }
+
+    /// The default view of a mesh that comes without a camera: it looks at
+    /// the centre `c` of the triangles' bounding box from `c + r·(0, 1, 2)`,
+    /// in front (+z) and above, where `r` is half the box's diagonal (1 for
+    /// a box of no size), with [`Camera::DEFAULT_UP`] and
+    /// [`Camera::DEFAULT_FOV_Y_DEG`]. The eye is √5·r from the centre,
+    /// beyond the 2r at which a 60° view holds the box's bounding sphere,
+    /// so the whole mesh is in view (an interior is seen from outside: give
+    /// it a camera of its own).
+    ///
+    /// # Errors
+    /// A [`ValueError`] on `eye` when the eye would not be finite in single
+    /// precision (a mesh near the coordinate limit).
+    pub fn framing(triangles: &[Triangle]) -> Result<Camera, ValueError> {
+        let (min, max) = bounds(triangles);
+        let (centre, diagonal) = if min.cmple(max).all() {
+            (0.5 * (min + max), (max - min).length())
+        } else {
+            (DVec3::ZERO, 0.0)
+        };
+        let r = if diagonal > 0.0 { 0.5 * diagonal } else { 1.0 };
+        let eye = centre + r * DVec3::new(0.0, 1.0, 2.0);
+        Camera::new(
+            eye.to_array(),
+            centre.to_array(),
+            Camera::DEFAULT_UP,
+            Camera::DEFAULT_FOV_Y_DEG,
+        )
+    }
+}
+
+impl Light {
+    /// A point light, its position finite in single precision.
+    ///
+    /// # Errors
+    /// A [`ValueError`] on `position`.
+    pub fn point(position: [f64; 3]) -> Result<Light, ValueError> {
+        Ok(Light::Point {
+            position: single_precision("position", position)?,
+        })
+    }
+
+    /// A quad light: every coordinate finite in single precision, and
+    /// edges that span an area.
+    ///
+    /// # Errors
+    /// A [`ValueError`] naming the first field that fails.
+    pub fn quad(corner: [f64; 3], edge_u: [f64; 3], edge_v: [f64; 3]) -> Result<Light, ValueError> {
+        let corner = single_precision("corner", corner)?;
+        let edge_u = single_precision("edge_u", edge_u)?;
+        let edge_v = single_precision("edge_v", edge_v)?;
+        if dvec(edge_u).cross(dvec(edge_v)) == DVec3::ZERO {
+            return Err(ValueError::new(
+                "edge_v",
+                "is zero or parallel to edge_u: the quad has no area",
+            ));
+        }
+        Ok(Light::Quad {
+            corner,
+            edge_u,
+            edge_v,
+        })
+    }
+}
+
+/// The bounding box of `triangles`, in f64 (empty: min above max).
+fn bounds(triangles: &[Triangle]) -> (DVec3, DVec3) {
+    let mut min = DVec3::INFINITY;
+    let mut max = DVec3::NEG_INFINITY;
+    for v in triangles.iter().flat_map(|t| t.v.iter()) {
+        let v = DVec3::from(v.map(f64::from));
+        min = min.min(v);
+        max = max.max(v);
+    }
+    (min, max)
+}
+
 /// Validation with error construction in one place.
 struct Checker<'a> {
     path: &'a Path,
@@ -303,112 +560,77 @@ impl Checker<'_> {
         }
     }
 
-    fn vector(&self, value: &Spanned<[f64; 3]>, field: &str) -> Result<[f64; 3], SceneError> {
-        let v = *value.get_ref();
-        // Rays are single precision: a point must stay finite in f32.
-        if v.iter().all(|&x| x.is_finite() && x.abs() <= f64::from(f32::MAX)) {
-            Ok(v)
-        } else {
-            Err(self.invalid(
-                Some(value.span()),
-                field,
-                format!("{v:?} is not finite in single precision"),
-            ))
-        }
-    }
-
     fn camera(&self, camera: &CameraToml) -> Result<Camera, SceneError> {
-        let eye = self.vector(&camera.eye, "camera.eye")?;
-        let target = self.vector(&camera.target, "camera.target")?;
-        let up = self.vector(&camera.up, "camera.up")?;
-        let fov = *camera.fov_y_deg.get_ref();
-        if !(fov > 0.0 && fov < 180.0) {
-            return Err(self.invalid(
-                Some(camera.fov_y_deg.span()),
-                "camera.fov_y_deg",
-                format!("{fov} is not strictly between 0 and 180 degrees"),
-            ));
-        }
-        // In f64 so that these checks do not themselves overflow or underflow.
-        let forward = dvec(target) - dvec(eye);
-        if forward == DVec3::ZERO {
-            return Err(self.invalid(
-                Some(camera.target.span()),
-                "camera.target",
-                "equals camera.eye, so there is no viewing direction",
-            ));
-        }
-        let up_hint = dvec(up);
-        // The sine of the angle between up and the view direction; the camera
-        // basis needs `forward × up` to have a direction.
-        let sine = forward.normalize().cross(up_hint.normalize_or_zero()).length();
-        if sine < 1e-6 {
-            return Err(self.invalid(
-                Some(camera.up.span()),
-                "camera.up",
-                "is zero or parallel to the viewing direction (target − eye)",
-            ));
-        }
-        Ok(Camera {
-            eye,
-            target,
-            up,
-            fov_y_deg: fov,
+        Camera::new(
+            *camera.eye.get_ref(),
+            *camera.target.get_ref(),
+            *camera.up.get_ref(),
+            *camera.fov_y_deg.get_ref(),
+        )
+        .map_err(|e| {
+            let span = match e.field {
+                "eye" => camera.eye.span(),
+                "target" => camera.target.span(),
+                "up" => camera.up.span(),
+                _ => camera.fov_y_deg.span(),
+            };
+            self.invalid(Some(span), &format!("camera.{}", e.field), e.reason)
         })
     }
 
     fn light(&self, index: usize, light: &Spanned<LightToml>) -> Result<Light, SceneError> {
         let span = light.span();
         let light = light.get_ref();
-        let field = |name: &str| format!("lights[{index}].{name}");
+        let kind = light.kind.get_ref();
         // `name` must be given for this kind.
         let need = |value: &Option<Spanned<[f64; 3]>>, name: &str| match value {
-            Some(v) => self.vector(v, &field(name)),
+            Some(v) => Ok(*v.get_ref()),
             None => Err(self.invalid(
                 Some(span.clone()),
                 &format!("lights[{index}]"),
-                format!("a {} light needs `{name}`", light.kind.get_ref()),
+                format!("a {kind} light needs `{name}`"),
             )),
         };
         // `name` belongs to another kind; ignoring it would hide a mistake.
         let refuse = |value: &Option<Spanned<[f64; 3]>>, name: &str| match value {
             Some(v) => Err(self.invalid(
                 Some(v.span()),
-                &field(name),
-                format!("does not belong to a {} light", light.kind.get_ref()),
+                &format!("lights[{index}].{name}"),
+                format!("does not belong to a {kind} light"),
             )),
             None => Ok(()),
         };
-        match light.kind.get_ref().as_str() {
+        // A value the light's constructor refused, at its place in the file.
+        let placed = |e: ValueError| {
+            let value = match e.field {
+                "position" => &light.position,
+                "corner" => &light.corner,
+                "edge_u" => &light.edge_u,
+                _ => &light.edge_v,
+            };
+            self.invalid(
+                value.as_ref().map(Spanned::span),
+                &format!("lights[{index}].{}", e.field),
+                e.reason,
+            )
+        };
+        match kind.as_str() {
             "point" => {
                 refuse(&light.corner, "corner")?;
                 refuse(&light.edge_u, "edge_u")?;
                 refuse(&light.edge_v, "edge_v")?;
-                Ok(Light::Point {
-                    position: need(&light.position, "position")?,
-                })
+                Light::point(need(&light.position, "position")?).map_err(placed)
             }
             "quad" => {
                 refuse(&light.position, "position")?;
                 let corner = need(&light.corner, "corner")?;
                 let edge_u = need(&light.edge_u, "edge_u")?;
                 let edge_v = need(&light.edge_v, "edge_v")?;
-                if dvec(edge_u).cross(dvec(edge_v)) == DVec3::ZERO {
-                    return Err(self.invalid(
-                        light.edge_v.as_ref().map(Spanned::span),
-                        &field("edge_v"),
-                        "is zero or parallel to edge_u: the quad has no area",
-                    ));
-                }
-                Ok(Light::Quad {
-                    corner,
-                    edge_u,
-                    edge_v,
-                })
+                Light::quad(corner, edge_u, edge_v).map_err(placed)
             }
             other => Err(self.invalid(
                 Some(light.kind.span()),
-                &field("kind"),
+                &format!("lights[{index}].kind"),
                 format!("unknown light kind {other:?} (expected \"point\" or \"quad\")"),
             )),
         }
@@ -423,15 +645,18 @@ impl SceneDescription {
     /// Parse and validate the text of a `scene.toml`; `path` is only used to
     /// name the file in errors.
     ///
-    /// Checks: no unknown fields, at least one light, every number finite,
-    /// `0 < fov_y_deg < 180`, `eye ≠ target`, `up` not parallel to the view
-    /// direction, light kinds `point` (with `position`) and `quad` (with
-    /// `corner`, `edge_u`, `edge_v` spanning a non-zero area) only.
+    /// Checks: no unknown fields, a non-empty `mesh`, and where the camera
+    /// and lights are given (they may be left out: only rendering needs
+    /// them), every number finite, `0 < fov_y_deg < 180`, `eye ≠ target`,
+    /// `up` not parallel to the view direction, at least one light in a
+    /// `lights` list, light kinds `point` (with `position`) and `quad`
+    /// (with `corner`, `edge_u`, `edge_v` spanning a non-zero area) only.
     ///
     /// # Errors
     /// [`SceneError::Syntax`], [`SceneError::Schema`] and
     /// [`SceneError::Invalid`], each with the line and column.
-    pub fn parse(text: &str, path: &Path) -> Result<SceneDescription, SceneError> {
+    pub fn parse(text: &str, path: impl AsRef<Path>) -> Result<SceneDescription, SceneError> {
+        let path = path.as_ref();
         let located = |e: &toml::de::Error| e.span().map(|s| Location::of_offset(text, s.start));
         // Parse the bare syntax first, so a syntax error is told apart from a
         // well-formed file with the wrong fields.
@@ -451,21 +676,22 @@ impl SceneDescription {
         if file.mesh.get_ref().is_empty() {
             return Err(check.invalid(Some(file.mesh.span()), "mesh", "is empty"));
         }
-        let camera = check.camera(&file.camera)?;
+        let camera = file.camera.as_ref().map(|c| check.camera(c)).transpose()?;
         let lights = match &file.lights {
-            Some(lights) if !lights.get_ref().is_empty() => lights
+            None => Vec::new(),
+            Some(lights) if lights.get_ref().is_empty() => {
+                return Err(check.invalid(
+                    Some(lights.span()),
+                    "lights",
+                    "an empty list: give at least one [[lights]] table, or leave `lights` out",
+                ))
+            }
+            Some(lights) => lights
                 .get_ref()
                 .iter()
                 .enumerate()
                 .map(|(i, light)| check.light(i, light))
                 .collect::<Result<Vec<_>, _>>()?,
-            other => {
-                return Err(check.invalid(
-                    other.as_ref().map(Spanned::span),
-                    "lights",
-                    "a scene needs at least one [[lights]] table",
-                ))
-            }
         };
         Ok(SceneDescription {
             mesh: PathBuf::from(file.mesh.into_inner()),
@@ -611,8 +837,9 @@ impl<R: BufRead> BufRead for ObjLines<R> {
 /// # Errors
 /// [`SceneError::Obj`] with the line tobj stopped at,
 /// [`SceneError::ObjIndex`] for a face index no file can satisfy,
-/// [`SceneError::EmptyMesh`], [`SceneError::NonFiniteVertex`].
-pub fn parse_obj(reader: impl BufRead, path: &Path) -> Result<Vec<Triangle>, SceneError> {
+/// [`SceneError::EmptyMesh`], and the vertex checks of [`check_triangle`].
+pub fn parse_obj(reader: impl BufRead, path: impl AsRef<Path>) -> Result<Vec<Triangle>, SceneError> {
+    let path = path.as_ref();
     let mut reader = ObjLines::new(reader);
     let options = tobj::LoadOptions {
         triangulate: true,
@@ -639,20 +866,18 @@ pub fn parse_obj(reader: impl BufRead, path: &Path) -> Result<Vec<Triangle>, Sce
     }
     let models = match loaded {
         Ok((models, _materials)) => models,
-        Err(source) => {
+        Err(error) => {
             let line = reader.current_line();
-            let location = match source {
-                tobj::LoadError::FaceVertexOutOfBounds
-                | tobj::LoadError::FaceTexCoordOutOfBounds
-                | tobj::LoadError::FaceNormalOutOfBounds
-                | tobj::LoadError::FaceColorOutOfBounds
-                | tobj::LoadError::InvalidPolygon => ObjLocation::GroupEndingAt(line),
-                _ => ObjLocation::Line(line),
+            let (problem, at_group_end) = ObjProblem::of(&error);
+            let location = if at_group_end {
+                ObjLocation::GroupEndingAt(line)
+            } else {
+                ObjLocation::Line(line)
             };
             return Err(SceneError::Obj {
                 path: path.to_owned(),
                 location,
-                source,
+                problem,
             });
         }
     };
@@ -666,24 +891,7 @@ pub fn parse_obj(reader: impl BufRead, path: &Path) -> Result<Vec<Triangle>, Sce
         };
         for face in mesh.indices.chunks_exact(3) {
             let triangle = Triangle::new(vertex(face[0]), vertex(face[1]), vertex(face[2]));
-            if let Some(&v) = triangle.v.iter().find(|v| !v.iter().all(|x| x.is_finite())) {
-                return Err(SceneError::NonFiniteVertex {
-                    path: path.to_owned(),
-                    triangle: triangles.len(),
-                    vertex: v,
-                });
-            }
-            if let Some(&v) = triangle
-                .v
-                .iter()
-                .find(|v| v.iter().any(|x| x.abs() > MAX_COORDINATE))
-            {
-                return Err(SceneError::VertexOutOfRange {
-                    path: path.to_owned(),
-                    triangle: triangles.len(),
-                    vertex: v,
-                });
-            }
+            check_triangle(path, triangles.len(), &triangle)?;
             triangles.push(triangle);
         }
     }
@@ -695,12 +903,38 @@ pub fn parse_obj(reader: impl BufRead, path: &Path) -> Result<Vec<Triangle>, Sce
     Ok(triangles)
 }
 
+/// The checks every mesh reader applies to each triangle it loads: no NaN
+/// or infinite coordinate, none beyond ±[`MAX_COORDINATE`]. `triangle` is
+/// its index in the loaded list, `path` the mesh file.
+///
+/// # Errors
+/// [`SceneError::NonFiniteVertex`] and [`SceneError::VertexOutOfRange`],
+/// naming the first offending vertex.
+pub fn check_triangle(path: &Path, triangle: usize, t: &Triangle) -> Result<(), SceneError> {
+    if let Some(&vertex) = t.v.iter().find(|v| !v.iter().all(|x| x.is_finite())) {
+        return Err(SceneError::NonFiniteVertex {
+            path: path.to_owned(),
+            triangle,
+            vertex,
+        });
+    }
+    if let Some(&vertex) = t.v.iter().find(|v| v.iter().any(|x| x.abs() > MAX_COORDINATE)) {
+        return Err(SceneError::VertexOutOfRange {
+            path: path.to_owned(),
+            triangle,
+            vertex,
+        });
+    }
+    Ok(())
+}
+
 /// Load an OBJ file (see [`parse_obj`]).
 ///
 /// # Errors
 /// [`SceneError::MeshRead`] when the file cannot be opened, and everything
 /// [`parse_obj`] reports.
-pub fn load_obj(path: &Path) -> Result<Vec<Triangle>, SceneError> {
+pub fn load_obj(path: impl AsRef<Path>) -> Result<Vec<Triangle>, SceneError> {
+    let path = path.as_ref();
     let read_err = |source| SceneError::MeshRead {
         path: path.to_owned(),
         source,
@@ -710,14 +944,83 @@ pub fn load_obj(path: &Path) -> Result<Vec<Triangle>, SceneError> {
     parse_obj(BufReader::with_capacity(1 << 20, file), path)
 }
 
-impl Scene {
+/// The mesh formats srdh reads, told apart by the file's extension.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MeshFormat {
+    /// Wavefront OBJ ([`load_obj`]).
+    Obj,
+    /// glTF 2.0, `.gltf` (JSON) or `.glb` (binary) ([`crate::gltf::load_gltf`]).
+    Gltf,
+}
+
+impl MeshFormat {
+    /// The format of a mesh file named `path`: glTF for a `.gltf` or `.glb`
+    /// extension (in any case), OBJ for anything else, as a `scene.toml`'s
+    /// mesh has always been read.
+    #[must_use]
+    pub fn of(path: impl AsRef<Path>) -> MeshFormat {
+        let extension = path.as_ref().extension().and_then(|e| e.to_str());
+        match extension {
+            Some(e) if e.eq_ignore_ascii_case("gltf") || e.eq_ignore_ascii_case("glb") => MeshFormat::Gltf,
+            _ => MeshFormat::Obj,
+        }
+    }
+
+    /// Whether `path` names a bare mesh rather than a `scene.toml`: its
+    /// extension (in any case) is `obj`, `gltf` or `glb`.
+    #[must_use]
+    pub fn is_mesh(path: impl AsRef<Path>) -> bool {
+        let extension = path.as_ref().extension().and_then(|e| e.to_str());
+        extension.is_some_and(|e| ["obj", "gltf", "glb"].iter().any(|m| e.eq_ignore_ascii_case(m)))
+    }
+}
+
+/// Load a mesh file's triangles: glTF or OBJ as [`MeshFormat::of`] says.
+///
+/// # Errors
+/// What [`load_obj`] or [`crate::gltf::load_gltf`] reports.
+pub fn load_mesh(path: impl AsRef<Path>) -> Result<Vec<Triangle>, SceneError> {
+    let path = path.as_ref();
+    match MeshFormat::of(path) {
+        MeshFormat::Obj => load_obj(path),
+        MeshFormat::Gltf => crate::gltf::load_gltf(path),
+    }
+}
+
+/// A scene as a file gives it: the triangles every bake needs, and the
+/// camera and lights that only rendering rays from it needs, which a
+/// `scene.toml` may leave out and a bare mesh never has.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneFile {
+    /// The file loaded: the `scene.toml`, or the bare mesh.
+    pub path: PathBuf,
+    /// Triangles in the order of the mesh.
+    pub triangles: Vec<Triangle>,
+    /// The camera, if the file gives one.
+    pub camera: Option<Camera>,
+    /// The lights, in file order (none if the file gives none).
+    pub lights: Vec<Light>,
+}
+
+impl SceneFile {
     /// Load a `scene.toml` and the mesh it names (relative to the file's
-    /// directory).
+    /// directory), or a bare mesh when `path` ends in `.obj`, `.gltf` or
+    /// `.glb` ([`MeshFormat::is_mesh`]), which gives neither camera nor
+    /// lights.
     ///
     /// # Errors
-    /// [`SceneError::Read`] when the file cannot be read, and everything
-    /// [`SceneDescription::parse`] and [`load_obj`] report.
-    pub fn load(path: &Path) -> Result<Scene, SceneError> {
+    /// [`SceneError::Read`] when the `scene.toml` cannot be read, and
+    /// everything [`SceneDescription::parse`] and [`load_mesh`] report.
+    pub fn load(path: impl AsRef<Path>) -> Result<SceneFile, SceneError> {
+        let path = path.as_ref();
+        if MeshFormat::is_mesh(path) {
+            return Ok(SceneFile {
+                path: path.to_owned(),
+                triangles: load_mesh(path)?,
+                camera: None,
+                lights: Vec::new(),
+            });
+        }
         let read_err = |source| SceneError::Read {
             path: path.to_owned(),
             source,
@@ -725,17 +1028,18 @@ impl Scene {
         crate::input::check_regular_file(path).map_err(read_err)?;
         let text = std::fs::read_to_string(path).map_err(read_err)?;
         let description = SceneDescription::parse(&text, path)?;
-        Scene::with_mesh_file(description, path.parent().unwrap_or(Path::new("")))
+        SceneFile::with_mesh_file(path, description, path.parent().unwrap_or(Path::new("")))
     }
 
     /// A scene from the text of a `scene.toml`, whose mesh path is resolved
     /// against `base_dir`. Errors in the text name it `<scene.toml string>`.
     ///
     /// # Errors
-    /// As [`Scene::load`], but never [`SceneError::Read`].
-    pub fn from_toml_str(text: &str, base_dir: &Path) -> Result<Scene, SceneError> {
-        let description = SceneDescription::parse(text, Path::new(STRING_NAME))?;
-        Scene::with_mesh_file(description, base_dir)
+    /// As [`SceneFile::load`], but never [`SceneError::Read`].
+    pub fn from_toml_str(text: &str, base_dir: impl AsRef<Path>) -> Result<SceneFile, SceneError> {
+        let name = Path::new(STRING_NAME);
+        let description = SceneDescription::parse(text, name)?;
+        SceneFile::with_mesh_file(name, description, base_dir.as_ref())
     }
 
     /// A scene from the texts of a `scene.toml` and of its OBJ mesh, touching
@@ -743,23 +1047,78 @@ impl Scene {
     ///
     /// # Errors
     /// As [`SceneDescription::parse`] and [`parse_obj`].
-    pub fn from_toml_and_obj_str(toml_text: &str, obj_text: &str) -> Result<Scene, SceneError> {
-        let description = SceneDescription::parse(toml_text, Path::new(STRING_NAME))?;
-        let triangles = parse_obj(obj_text.as_bytes(), Path::new("<OBJ string>"))?;
-        Ok(Scene {
+    pub fn from_toml_and_obj_str(toml_text: &str, obj_text: &str) -> Result<SceneFile, SceneError> {
+        let description = SceneDescription::parse(toml_text, STRING_NAME)?;
+        let triangles = parse_obj(obj_text.as_bytes(), "<OBJ string>")?;
+        Ok(SceneFile {
+            path: PathBuf::from(STRING_NAME),
             triangles,
             camera: description.camera,
             lights: description.lights,
         })
     }
 
-    fn with_mesh_file(description: SceneDescription, base_dir: &Path) -> Result<Scene, SceneError> {
-        let triangles = load_obj(&base_dir.join(&description.mesh))?;
-        Ok(Scene {
+    fn with_mesh_file(
+        path: &Path,
+        description: SceneDescription,
+        base_dir: &Path,
+    ) -> Result<SceneFile, SceneError> {
+        let triangles = load_mesh(base_dir.join(&description.mesh))?;
+        Ok(SceneFile {
+            path: path.to_owned(),
             triangles,
             camera: description.camera,
             lights: description.lights,
         })
+    }
+
+    /// The scene to render rays from: the file's triangles, camera and
+    /// lights.
+    ///
+    /// # Errors
+    /// [`SceneError::NoCamera`] and [`SceneError::NoLights`], naming the
+    /// file, when it gives no camera or no light.
+    pub fn into_scene(self) -> Result<Scene, SceneError> {
+        let Some(camera) = self.camera else {
+            return Err(SceneError::NoCamera { path: self.path });
+        };
+        if self.lights.is_empty() {
+            return Err(SceneError::NoLights { path: self.path });
+        }
+        Ok(Scene {
+            triangles: self.triangles,
+            camera,
+            lights: self.lights,
+        })
+    }
+}
+
+impl Scene {
+    /// Load a scene to render rays from: [`SceneFile::load`], which must
+    /// give a camera and at least one light.
+    ///
+    /// # Errors
+    /// Everything [`SceneFile::load`] and [`SceneFile::into_scene`] report.
+    pub fn load(path: impl AsRef<Path>) -> Result<Scene, SceneError> {
+        SceneFile::load(path)?.into_scene()
+    }
+
+    /// A scene from the text of a `scene.toml`, whose mesh path is resolved
+    /// against `base_dir`. Errors in the text name it `<scene.toml string>`.
+    ///
+    /// # Errors
+    /// As [`Scene::load`], but never [`SceneError::Read`].
+    pub fn from_toml_str(text: &str, base_dir: impl AsRef<Path>) -> Result<Scene, SceneError> {
+        SceneFile::from_toml_str(text, base_dir)?.into_scene()
+    }
+
+    /// A scene from the texts of a `scene.toml` and of its OBJ mesh, touching
+    /// no file (its `mesh` field must be present but is not used).
+    ///
+    /// # Errors
+    /// As [`SceneFile::from_toml_and_obj_str`] and [`SceneFile::into_scene`].
+    pub fn from_toml_and_obj_str(toml_text: &str, obj_text: &str) -> Result<Scene, SceneError> {
+        SceneFile::from_toml_and_obj_str(toml_text, obj_text)?.into_scene()
     }
 
     /// The diagonal of the bounding box of the triangles (camera and lights
@@ -772,14 +1131,7 @@ impl Scene {
         if self.triangles.is_empty() {
             return 0.0;
         }
-        let mut min = [f64::INFINITY; 3];
-        let mut max = [f64::NEG_INFINITY; 3];
-        for v in self.triangles.iter().flat_map(|t| t.v.iter()) {
-            for a in 0..3 {
-                min[a] = min[a].min(f64::from(v[a]));
-                max[a] = max[a].max(f64::from(v[a]));
-            }
-        }
+        let (min, max) = bounds(&self.triangles);
         (0..3).map(|a| (max[a] - min[a]).powi(2)).sum::<f64>().sqrt()
     }
 }
@@ -850,12 +1202,12 @@ edge_v = [0, 0, -0.5]
         assert_eq!(d.mesh, PathBuf::from("mesh.obj"));
         assert_eq!(
             d.camera,
-            Camera {
+            Some(Camera {
                 eye: [0.0, 1.0, 3.5],
                 target: [0.0, 1.0, 0.0],
                 up: [0.0, 1.0, 0.0],
                 fov_y_deg: 40.0
-            }
+            })
         );
         assert_eq!(
             d.lights,
@@ -945,10 +1297,138 @@ edge_v = [0, 0, -0.5]
     }
 
     #[test]
-    fn a_scene_needs_a_light() {
+    fn camera_and_lights_may_be_left_out_but_a_light_list_is_not_empty() {
         let no_lights = GOOD.split("[[lights]]").next().unwrap();
-        assert_eq!(invalid_field(no_lights).0, "lights");
+        let d = parse(no_lights).unwrap();
+        assert!(d.camera.is_some() && d.lights.is_empty());
         assert_eq!(invalid_field(&format!("lights = []\n{no_lights}")).0, "lights");
+        let only_mesh = parse("mesh = \"m.glb\"\n").unwrap();
+        assert_eq!(
+            only_mesh,
+            SceneDescription {
+                mesh: PathBuf::from("m.glb"),
+                camera: None,
+                lights: Vec::new(),
+            }
+        );
+        // Lights without a camera; a camera table without a field is still wrong.
+        let lights_only = GOOD.replace("[camera]", "").replace("eye = [0, 1, 3.5]\n", "");
+        let lights_only: String = lights_only
+            .lines()
+            .filter(|l| !["target", "up", "fov_y_deg"].iter().any(|k| l.starts_with(k)))
+            .collect::<Vec<_>>()
+            .join("\n");
+        let d = parse(&lights_only).unwrap();
+        assert!(d.camera.is_none() && d.lights.len() == 2, "{d:?}");
+        assert!(matches!(parse(&edit("up", "")), Err(SceneError::Schema { .. })));
+    }
+
+    #[test]
+    fn a_scene_renders_only_with_a_camera_and_a_light() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("m.obj"), SQUARE).unwrap();
+        let toml_path = dir.path().join("scene.toml");
+        std::fs::write(&toml_path, "mesh = \"m.obj\"\n").unwrap();
+        let file = SceneFile::load(&toml_path).unwrap();
+        assert_eq!(
+            (file.triangles.len(), file.camera, file.lights.len()),
+            (2, None, 0)
+        );
+        let err = file.into_scene().unwrap_err();
+        assert!(
+            matches!(&err, SceneError::NoCamera { path } if *path == toml_path),
+            "{err}"
+        );
+        assert!(err.to_string().contains("gives no camera"), "{err}");
+        let no_lights = GOOD
+            .split("[[lights]]")
+            .next()
+            .unwrap()
+            .replace("mesh.obj", "m.obj");
+        std::fs::write(&toml_path, no_lights).unwrap();
+        let err = Scene::load(&toml_path).unwrap_err();
+        assert!(matches!(err, SceneError::NoLights { .. }), "{err}");
+        // A bare mesh loads as a scene file of triangles alone.
+        let file = SceneFile::load(dir.path().join("m.obj")).unwrap();
+        assert_eq!(
+            (file.triangles.len(), file.camera, file.lights.len()),
+            (2, None, 0)
+        );
+        let err = Scene::load(dir.path().join("m.obj")).unwrap_err();
+        assert!(matches!(err, SceneError::NoCamera { .. }), "{err}");
+    }
+
+    #[test]
+    fn mesh_formats_follow_the_extension_and_anything_else_is_obj() {
+        for (name, format, bare) in [
+            ("a.obj", MeshFormat::Obj, true),
+            ("a.OBJ", MeshFormat::Obj, true),
+            ("a.gltf", MeshFormat::Gltf, true),
+            ("dir/a.GLB", MeshFormat::Gltf, true),
+            ("a.txt", MeshFormat::Obj, false),
+            ("scene.toml", MeshFormat::Obj, false),
+            ("glb", MeshFormat::Obj, false),
+        ] {
+            assert_eq!(MeshFormat::of(name), format, "{name}");
+            assert_eq!(MeshFormat::is_mesh(name), bare, "{name}");
+        }
+    }
+
+    #[test]
+    fn cameras_and_lights_made_in_code_are_checked_as_the_file_checks_them() {
+        let field = |r: Result<Camera, ValueError>| r.unwrap_err().field;
+        let y = Camera::DEFAULT_UP;
+        assert!(Camera::new([0.0, 0.0, 5.0], [0.0; 3], y, 60.0).is_ok());
+        assert_eq!(field(Camera::new([0.0, f64::NAN, 5.0], [0.0; 3], y, 60.0)), "eye");
+        assert_eq!(field(Camera::new([0.0; 3], [1e39, 0.0, 0.0], y, 60.0)), "target");
+        assert_eq!(field(Camera::new([0.0; 3], [0.0; 3], y, 60.0)), "target");
+        assert_eq!(field(Camera::new([0.0, 5.0, 0.0], [0.0; 3], y, 60.0)), "up");
+        assert_eq!(
+            field(Camera::new([0.0, 0.0, 5.0], [0.0; 3], y, 180.0)),
+            "fov_y_deg"
+        );
+        assert!(Light::point([1.0, 2.0, 3.0]).is_ok());
+        assert_eq!(
+            Light::point([f64::INFINITY, 0.0, 0.0]).unwrap_err().field,
+            "position"
+        );
+        let x = [1.0, 0.0, 0.0];
+        assert!(Light::quad([0.0; 3], x, [0.0, 0.0, 1.0]).is_ok());
+        let err = Light::quad([0.0; 3], x, [2.0, 0.0, 0.0]).unwrap_err();
+        assert_eq!(
+            err.to_string(),
+            "edge_v: is zero or parallel to edge_u: the quad has no area"
+        );
+    }
+
+    #[test]
+    fn the_default_view_looks_at_the_middle_of_the_mesh_from_in_front_and_above() {
+        let tris = [
+            Triangle::new([0.0, 0.0, 0.0], [4.0, 0.0, 0.0], [4.0, 2.0, 0.0]),
+            Triangle::new([0.0, 0.0, -4.0], [0.0, 2.0, -4.0], [4.0, 2.0, -4.0]),
+        ];
+        let c = Camera::framing(&tris).unwrap();
+        // Box [0, 4] × [0, 2] × [-4, 0]: centre (2, 1, -2), half-diagonal 3.
+        assert_eq!(c.target, [2.0, 1.0, -2.0]);
+        assert_eq!(c.eye, [2.0, 4.0, 4.0]);
+        assert_eq!(
+            (c.up, c.fov_y_deg),
+            (Camera::DEFAULT_UP, Camera::DEFAULT_FOV_Y_DEG)
+        );
+        // Every vertex is inside the view cone.
+        let forward = (dvec(c.target) - dvec(c.eye)).normalize();
+        let half = (c.fov_y_deg / 2.0).to_radians();
+        for v in tris.iter().flat_map(|t| t.v) {
+            let to = (DVec3::from(v.map(f64::from)) - dvec(c.eye)).normalize();
+            assert!(to.dot(forward) > half.cos(), "{v:?}");
+        }
+        // A mesh of one point, and no mesh: a view of unit size.
+        let point = [Triangle::new([1.0; 3], [1.0; 3], [1.0; 3])];
+        assert_eq!(Camera::framing(&point).unwrap().eye, [1.0, 2.0, 3.0]);
+        assert_eq!(Camera::framing(&[]).unwrap().target, [0.0; 3]);
+        // Near the coordinate limit the eye would leave single precision.
+        let far = [Triangle::new([-MAX_COORDINATE; 3], [MAX_COORDINATE; 3], [0.0; 3])];
+        assert_eq!(Camera::framing(&far).unwrap_err().field, "eye");
     }
 
     #[test]
@@ -1015,7 +1495,7 @@ f -3 -2 -1
                 err,
                 SceneError::Obj {
                     location: ObjLocation::Line(3),
-                    source: tobj::LoadError::PositionParseError,
+                    problem: ObjProblem::Position,
                     ..
                 }
             ),
@@ -1064,7 +1544,7 @@ f -3 -2 -1
                 err,
                 SceneError::Obj {
                     location: ObjLocation::GroupEndingAt(6),
-                    source: tobj::LoadError::FaceVertexOutOfBounds,
+                    problem: ObjProblem::FaceVertexOutOfBounds,
                     ..
                 }
             ),
@@ -1166,7 +1646,7 @@ f -3 -2 -1
         let err = Scene::load(&toml_path).unwrap_err();
         assert!(matches!(err, SceneError::MeshRead { .. }), "{err:?}");
         assert!(err.to_string().contains("mesh.obj"), "{err}");
-        let err = Scene::load(&dir.path().join("nope.toml")).unwrap_err();
+        let err = Scene::load(dir.path().join("nope.toml")).unwrap_err();
         assert!(matches!(err, SceneError::Read { .. }), "{err:?}");
         assert!(err.to_string().contains("nope.toml"), "{err}");
         // Errors in the description name it.

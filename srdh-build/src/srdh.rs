@@ -86,6 +86,7 @@ use std::sync::atomic::{AtomicU32, Ordering};
 
 /// The kernels a build may choose from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum KernelSet {
     /// Left-first and right-first: the paper found these enough, and they need
     /// no per-ray work at run time.
@@ -133,6 +134,7 @@ impl KernelSet {
 
 /// How a candidate child's cost for a ray is estimated.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum CostModel {
     /// The paper's formula verbatim: every visiting ray charges `|X|`.
     Literal,
@@ -198,6 +200,7 @@ pub struct SrdhConfig {
 /// 16–41% less (the demo's 4% less), and no build there from 4×4 to 32×32
 /// kept the SAH tree.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Fallback {
     /// The SAH tree with kernels chosen from the rays (`ordered`), made
     /// alongside the SRDH tree, where the training rays find it cheaper.
@@ -217,19 +220,20 @@ pub enum Fallback {
 /// than the `all`-shaped one (by up to 4.54 tests per ray) and one dearer
 /// (by 0.09).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum TopKernels {
     /// The tree is shaped with the kernels it is built for.
     Same,
-    /// With [`KernelSet::All`], a second tree is shaped with
-    /// [`KernelSet::Lr`] (its kernels then re-chosen from all four), and the
-    /// tree whose training rays cost less after the re-choice kept, the
-    /// first of equals being the one shaped with `all`: twice the SRDH
-    /// stage's work.
+    /// With the `all` kernels, a second tree is shaped with `lr` (its
+    /// kernels then re-chosen from all four), and the tree whose training
+    /// rays cost less after the re-choice kept, the first of equals being
+    /// the one shaped with `all`: twice the SRDH stage's work.
     Both,
 }
 
 /// Which tree tops [`SrdhConfig::two_level_levels`] applies to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum TwoLevelTops {
     /// The tops whose hit exponent is below 1; the top of the paper's
     /// exponent keeps the paper's one-level estimate. So the paper's build is
@@ -244,6 +248,16 @@ pub enum TwoLevelTops {
 }
 
 impl TwoLevelTops {
+    /// `below-one`, `all` or `both`, as the command line spells it.
+    #[must_use]
+    pub const fn name(self) -> &'static str {
+        match self {
+            TwoLevelTops::BelowOne => "below-one",
+            TwoLevelTops::All => "all",
+            TwoLevelTops::Both => "both",
+        }
+    }
+
     /// Whether the top of `hit_exponent` is shaped by the one-level and by
     /// the two-level estimate (`false`, `true`), in the order that breaks
     /// ties; `levels` 0 shapes only one-level tops.
@@ -316,6 +330,15 @@ impl HitExponents {
         len: 2,
     };
 
+    /// The one exponent `value` (its range is checked by the build).
+    #[must_use]
+    pub const fn single(value: f64) -> HitExponents {
+        HitExponents {
+            values: [value, 0.0, 0.0, 0.0],
+            len: 1,
+        }
+    }
+
     /// The exponents `values`, or `None` unless there are 1 to
     /// [`HitExponents::MAX`] of them (their range is checked by the build).
     #[must_use]
@@ -354,6 +377,7 @@ impl std::fmt::Display for HitExponents {
 /// while it prices a node (the bottom-up kernel choice that follows may move
 /// them to any axis in every case).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum KernelAxes {
     /// The split axis, as the paper does.
     Split,
@@ -367,6 +391,16 @@ pub enum KernelAxes {
 }
 
 impl KernelAxes {
+    /// `split`, `any` or `both`, as the command line spells it.
+    #[must_use]
+    pub const fn name(self) -> &'static str {
+        match self {
+            KernelAxes::Split => "split",
+            KernelAxes::Any => "any",
+            KernelAxes::Both => "both",
+        }
+    }
+
     /// The axis modes to shape tops for (`true`: any axis), given the kernel
     /// set and the training rays. Where the set has no direction kernels, or
     /// every ray heads into one octant (so the sign on every axis is the same
@@ -394,6 +428,7 @@ fn octant_set<'r>(rays: impl IntoIterator<Item = &'r PreparedRay>) -> u32 {
 
 /// The leaf criterion of the SRDH build.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum LeafRule {
     /// When the leaf's price for the node's rays is no more than the best
     /// split's.
@@ -402,23 +437,86 @@ pub enum LeafRule {
     Sah,
 }
 
-impl Default for SrdhConfig {
-    fn default() -> Self {
-        SrdhConfig {
-            sah: SahConfig::default(),
-            kernels: KernelSet::All,
-            cost_model: CostModel::Gated,
-            sah_weight: 4.0,
-            hit_exponents: HitExponents::DEFAULT,
-            kernel_axes: KernelAxes::Split,
-            leaf_rule: LeafRule::Sah,
-            look_ahead: LookAhead::DEFAULT,
-            two_level_levels: 3,
-            two_level_tops: TwoLevelTops::BelowOne,
-            top_kernels: TopKernels::Same,
-            fallback: Fallback::Ordered,
+impl SrdhConfig {
+    /// The build the module docs describe: all four kernels, the gated
+    /// model, 4 pseudo-rays of SAH prior, tops of hit exponents 0.9 and 1
+    /// (the first three levels of the 0.9 top by the two-level estimate),
+    /// the look-ahead, and the fallback to the `ordered` tree.
+    pub const DEFAULT: SrdhConfig = SrdhConfig {
+        sah: SahConfig::DEFAULT,
+        kernels: KernelSet::All,
+        cost_model: CostModel::Gated,
+        sah_weight: 4.0,
+        hit_exponents: HitExponents::DEFAULT,
+        kernel_axes: KernelAxes::Split,
+        leaf_rule: LeafRule::Sah,
+        look_ahead: LookAhead::DEFAULT,
+        two_level_levels: 3,
+        two_level_tops: TwoLevelTops::BelowOne,
+        top_kernels: TopKernels::Same,
+        fallback: Fallback::Ordered,
+    };
+
+    /// This build with the kernel set `kernels`. The `lr` set has no
+    /// direction kernels, so the options that shape with them
+    /// ([`KernelAxes`], [`TopKernels`]) go back to their plain values:
+    /// the build reads neither with `lr`, and [`SrdhConfig::check`] refuses
+    /// a configuration that sets them for it.
+    #[must_use]
+    pub const fn with_kernels(self, kernels: KernelSet) -> SrdhConfig {
+        match kernels {
+            KernelSet::All => SrdhConfig { kernels, ..self },
+            KernelSet::Lr => SrdhConfig {
+                kernels,
+                kernel_axes: KernelAxes::Split,
+                top_kernels: TopKernels::Same,
+                ..self
+            },
         }
     }
+
+    /// Refuse a configuration whose settings contradict each other: one
+    /// the build would follow by ignoring a setting without a word.
+    ///
+    /// # Errors
+    /// The first [`ConfigConflict`] found.
+    pub fn check(&self) -> Result<(), ConfigConflict> {
+        if self.kernels == KernelSet::Lr && self.top_kernels == TopKernels::Both {
+            return Err(ConfigConflict::TopKernelsWithLr);
+        }
+        if self.kernels == KernelSet::Lr && self.kernel_axes != KernelAxes::Split {
+            return Err(ConfigConflict::KernelAxesWithLr(self.kernel_axes));
+        }
+        if self.two_level_levels == 0 && self.two_level_tops != TwoLevelTops::BelowOne {
+            return Err(ConfigConflict::TwoLevelTopsWithoutLevels(self.two_level_tops));
+        }
+        Ok(())
+    }
+}
+
+impl Default for SrdhConfig {
+    /// [`SrdhConfig::DEFAULT`].
+    fn default() -> Self {
+        SrdhConfig::DEFAULT
+    }
+}
+
+/// Settings of one build that contradict each other ([`SrdhConfig::check`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ConfigConflict {
+    /// [`TopKernels::Both`] shapes a second tree with `lr` beside the one
+    /// shaped with `all`; with the `lr` kernels there is no second.
+    #[error("top kernels `both` shapes a second tree with the lr kernels beside the one shaped with all four; with kernels lr there is only one tree to shape (use kernels all, or top kernels same)")]
+    TopKernelsWithLr,
+    /// [`KernelAxes`] other than `split` moves the direction kernels to
+    /// other axes; the `lr` kernels have none.
+    #[error("kernel axes `{}` prices front-to-back and back-to-front on other axes; kernels lr has neither (use kernels all, or kernel axes split)", .0.name())]
+    KernelAxesWithLr(KernelAxes),
+    /// [`TwoLevelTops`] says which tops the two-level estimate shapes;
+    /// with no two-level levels it shapes none.
+    #[error("two-level tops `{}` says which tops the two-level estimate shapes, but two-level levels is 0, so it shapes none (set the levels, or two-level tops below-one)", .0.name())]
+    TwoLevelTopsWithoutLevels(TwoLevelTops),
 }
 
 /// Children of fewer triangles than this take their hit price from a table.
@@ -620,6 +718,7 @@ pub fn build_srdh_reported(
     hits: &AllHits,
     config: &SrdhConfig,
 ) -> Result<(Bvh, TopChoice), BuildError> {
+    config.check()?;
     if hits.ray_count() != rays.len() {
         return Err(BuildError::InvalidConfig(format!(
             "the all-hits record has {} rays, the ray set {}",
@@ -1916,12 +2015,29 @@ mod tests {
     #[test]
     fn both_estimates_shape_second_tops_and_keep_the_cheapest() {
         let (triangles, rays, sah_tree, hits) = traced_scene(8, 3000, 600);
+        // Without two-level levels no top is shaped by it, and asking for
+        // both estimates then is a conflict.
         let build = |two_level_levels: usize| {
             let config = SrdhConfig {
                 two_level_levels,
                 two_level_tops: TwoLevelTops::Both,
                 ..SrdhConfig::default()
             };
+            if two_level_levels == 0 {
+                let err = build_srdh_reported(&triangles, &sah_tree, &rays, &hits, &config).unwrap_err();
+                assert!(
+                    matches!(
+                        err,
+                        BuildError::Conflict(ConfigConflict::TwoLevelTopsWithoutLevels(_))
+                    ),
+                    "{err}"
+                );
+                let config = SrdhConfig {
+                    two_level_tops: TwoLevelTops::BelowOne,
+                    ..config
+                };
+                return build_srdh_reported(&triangles, &sah_tree, &rays, &hits, &config).unwrap();
+            }
             build_srdh_reported(&triangles, &sah_tree, &rays, &hits, &config).unwrap()
         };
         let (one, one_choice) = build(0);

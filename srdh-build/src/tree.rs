@@ -120,8 +120,12 @@ pub struct Bvh {
     wide: Vec<WideNode>,
     wide_depth: u32,
     /// Per binary node, the training rays that visit it, when the wide
-    /// tree opens by them ([`Bvh::collapse_by_visits`]).
+    /// tree opens by them ([`Bvh::collapse_by_visits`]); or 1 for the nodes
+    /// a loaded blob's wide nodes opened ([`Bvh::from_view`]).
     visits: Option<Vec<u32>>,
+    /// How the tree was baked, as the blob stores it
+    /// ([`srdh_core::BvhView::provenance`]).
+    provenance: String,
 }
 
 /// Why arrays do not make a [`Bvh`].
@@ -139,6 +143,10 @@ pub enum BvhError {
         /// Triangles of the tree.
         triangles: usize,
     },
+    /// A wide node of the view does not stand for its binary node, so its
+    /// shape cannot be kept ([`Bvh::from_view`]).
+    #[error("{0}")]
+    Wide(#[from] srdh_core::refit::WideMismatch),
     /// The source index is not a permutation of `0..triangles`.
     #[error(
         "source index entry {position} is {index}: out of range or repeated, not a permutation of 0..{triangles}"
@@ -185,19 +193,25 @@ impl Bvh {
     /// The first invariant the arrays break.
     pub fn new(nodes: Vec<Node>, triangles: Vec<Triangle>, source_index: Vec<u32>) -> Result<Bvh, BvhError> {
         check_permutation(&source_index, triangles.len())?;
-        Bvh::from_permuted(nodes, triangles, source_index)
+        Bvh::from_permuted(nodes, triangles, source_index, None)
     }
 
-    /// [`Bvh::new`] for a `source_index` already known to be a permutation.
+    /// [`Bvh::new`] for a `source_index` already known to be a permutation,
+    /// its wide tree opened by `visits` (by area without).
     fn from_permuted(
         nodes: Vec<Node>,
         triangles: Vec<Triangle>,
         source_index: Vec<u32>,
+        visits: Option<Vec<u32>>,
     ) -> Result<Bvh, BvhError> {
         // `collapse` takes a valid binary tree: checked first, once.
         let binary = BvhView::new(&nodes, &triangles)?;
         let depth = binary.depth();
-        let wide = crate::wide::collapse(&nodes, &triangles, Opening::Area).unwrap_or_default();
+        let opening = match &visits {
+            Some(visits) => Opening::Visits(visits),
+            None => Opening::Area,
+        };
+        let wide = crate::wide::collapse(&nodes, &triangles, opening).unwrap_or_default();
         let wide_depth = if wide.is_empty() {
             0
         } else {
@@ -210,8 +224,46 @@ impl Bvh {
             depth,
             wide,
             wide_depth,
-            visits: None,
+            visits,
+            provenance: String::new(),
         })
+    }
+
+    /// An owned copy of `view`'s tree: its primitive ids become the source
+    /// index (the identity when it has none), and its provenance is kept.
+    /// The wide tree keeps the view's shape: it is collapsed again opening
+    /// the binary nodes the view's wide nodes merged
+    /// ([`srdh_core::refit::opened_nodes`]), now and after kernel changes,
+    /// as srdh-core's run-time refit keeps it; by area when the view has
+    /// no wide tree.
+    ///
+    /// # Errors
+    /// [`BvhError::NotAPermutation`] when the ids are not a permutation of
+    /// the triangles' positions, [`BvhError::Wide`] when a wide node does
+    /// not stand for its binary node (neither written by a bake).
+    pub fn from_view(view: &BvhView<'_>) -> Result<Bvh, BvhError> {
+        let ids = if view.ids().is_empty() {
+            (0..view.triangles().len() as u32).collect()
+        } else {
+            view.ids().to_vec()
+        };
+        check_permutation(&ids, view.triangles().len())?;
+        // Opened nodes first, every other one after: a collapse opening by
+        // these weights merges exactly the nodes the view's wide nodes did.
+        let visits = if view.wide_nodes().is_empty() {
+            None
+        } else {
+            let mut opened = vec![0u32; view.nodes().len()];
+            for w in 0..view.wide_nodes().len() {
+                for &b in srdh_core::refit::opened_nodes(view, w)?.as_slice() {
+                    opened[b as usize] = 1;
+                }
+            }
+            Some(opened)
+        };
+        let mut bvh = Bvh::from_permuted(view.nodes().to_vec(), view.triangles().to_vec(), ids, visits)?;
+        bvh.provenance = view.provenance().to_owned();
+        Ok(bvh)
     }
 
     /// Collapse the binary tree again, after its kernels or leaf orders
@@ -263,7 +315,7 @@ impl Bvh {
             flatten(root, 0, &mut nodes);
         }
         let triangles = order.iter().map(|&i| input[i as usize]).collect();
-        Bvh::from_permuted(nodes, triangles, order)
+        Bvh::from_permuted(nodes, triangles, order, None)
     }
 
     /// The validated view that traversal takes.
@@ -276,7 +328,7 @@ impl Bvh {
         // inside its box); both collapse the binary tree again, which gives
         // a valid wide tree for any valid binary one; `choose_wide_orders`
         // replaces order bytes by permutations, which every one is.
-        unsafe {
+        let view = unsafe {
             BvhView::with_wide_unchecked(
                 &self.nodes,
                 &self.triangles,
@@ -284,7 +336,21 @@ impl Bvh {
                 &self.wide,
                 self.wide_depth,
             )
-        }
+        };
+        // The source index holds one id per triangle (`Bvh::new`).
+        let view = view.with_ids(&self.source_index).unwrap_or(view);
+        view.with_provenance(&self.provenance)
+    }
+
+    /// How the tree was baked: `key: value` lines, stored in its blob.
+    #[must_use]
+    pub fn provenance(&self) -> &str {
+        &self.provenance
+    }
+
+    /// Record how the tree was baked (see [`Bvh::provenance`]).
+    pub fn set_provenance(&mut self, provenance: impl Into<String>) {
+        self.provenance = provenance.into();
     }
 
     /// The nodes, root first.
@@ -469,11 +535,7 @@ fn flatten(node: &BuildNode, slot: usize, nodes: &mut Vec<Node>) {
 /// most 0.01 better, none worse.
 #[must_use]
 pub fn doubled_area(triangle: &Triangle) -> f32 {
-    let [a, b, c] = triangle.v.map(glam::Vec3::from_array);
-    // std's square root, the CPU's instruction; glam's `length` takes
-    // libm's, in software (its `libm` feature, for the `no_std` core): the
-    // same correctly rounded result at a fraction of the time.
-    (b - a).cross(c - a).length_squared().sqrt()
+    triangle.doubled_area()
 }
 
 /// The order of a leaf's triangles, each keyed by (times hit, its
@@ -488,6 +550,36 @@ pub(crate) mod tests {
     use crate::allhits::AllHits;
     use crate::sah::{build_sah, SahConfig};
     use srdh_core::{occluded, BvhView, Node, Ray, Triangle};
+
+    /// The core's `doubled_area` (glam's square root, libm's) is bit for bit
+    /// std's square root of the squared length it replaced, so leaf orders
+    /// and bakes stay as they were.
+    #[test]
+    fn doubled_area_is_std_sqrt_of_the_squared_length() {
+        let mut state = 7u64;
+        let mut next = move || {
+            state = crate::raygen::splitmix64(state);
+            f32::from_bits((state >> 32) as u32)
+        };
+        let mut checked = 0;
+        for i in 0..200_000 {
+            let scale = [1.0, 1e-20, 1e20, 3.0e38][i % 4];
+            let mut v = || {
+                let x = next();
+                if x.is_finite() {
+                    (x % 1.0) * scale
+                } else {
+                    0.0
+                }
+            };
+            let t = Triangle::new([v(), v(), v()], [v(), v(), v()], [v(), v(), v()]);
+            let [a, b, c] = t.v.map(glam::Vec3::from_array);
+            let std = (b - a).cross(c - a).length_squared().sqrt();
+            assert_eq!(super::doubled_area(&t).to_bits(), std.to_bits(), "{t:?}");
+            checked += usize::from(std.is_finite() && std > 0.0);
+        }
+        assert!(checked > 40_000, "{checked}");
+    }
 
     /// `Bvh::new` takes a source index only if it names every triangle once.
     #[test]

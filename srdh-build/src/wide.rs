@@ -68,7 +68,7 @@ pub fn collapse(nodes: &[Node], triangles: &[Triangle], opening: Opening<'_>) ->
         wide.child[0] = WideNode::leaf_word(root.index, root.triangle_count());
         out.push(wide);
     } else if root.is_leaf() {
-        emit_chunks(root.index, root.triangle_count(), triangles, &mut out);
+        emit_chunks(0, root.index, root.triangle_count(), triangles, &mut out);
     } else {
         // Visits first, area among equals: a visit count is exact in f64.
         let priority = |b: u32| -> (f64, f32) {
@@ -152,6 +152,7 @@ fn emit(
     }
     let mut wide = WideNode::EMPTY;
     wide.arity = slots.len() as u8;
+    wide.binary = index;
     for octant in 0..8u32 {
         let mut visit = Vec::with_capacity(WIDTH);
         visiting_order(nodes, index, octant, &merged, &slots, &mut visit);
@@ -176,7 +177,7 @@ fn emit(
             out[at].child[slot] = WideNode::leaf_word(child.index, child.triangle_count());
         } else {
             let sub = if child.is_leaf() {
-                emit_chunks(child.index, child.triangle_count(), triangles, out)
+                emit_chunks(b, child.index, child.triangle_count(), triangles, out)
             } else {
                 emit(nodes, b, triangles, out, priority)
             };
@@ -211,15 +212,16 @@ fn visiting_order(
     visiting_order(nodes, node.index + 1 - right_first, octant, merged, slots, visit);
 }
 
-/// Write a wide node over triangles `first .. first + count` split into up
-/// to four consecutive chunks (each a leaf slot of at most
-/// [`MAX_WIDE_LEAF_TRIANGLES`], or a further node of chunks), each slot
-/// boxed tightly; returns its wide index.
-fn emit_chunks(first: u32, count: u32, triangles: &[Triangle], out: &mut Vec<WideNode>) -> u32 {
+/// Write a wide node over triangles `first .. first + count` of binary
+/// leaf `leaf`, split into up to four consecutive chunks (each a leaf slot
+/// of at most [`MAX_WIDE_LEAF_TRIANGLES`], or a further node of chunks),
+/// each slot boxed tightly; returns its wide index.
+fn emit_chunks(leaf: u32, first: u32, count: u32, triangles: &[Triangle], out: &mut Vec<WideNode>) -> u32 {
     let parts = count.clamp(1, WIDTH as u32);
     let at = out.len();
     let mut wide = WideNode::EMPTY;
     wide.arity = parts as u8;
+    wide.binary = leaf;
     out.push(wide);
     let mut start = first;
     for part in 0..parts {
@@ -232,7 +234,7 @@ fn emit_chunks(first: u32, count: u32, triangles: &[Triangle], out: &mut Vec<Wid
         if size <= MAX_WIDE_LEAF_TRIANGLES {
             out[at].child[slot] = WideNode::leaf_word(start, size);
         } else {
-            let sub = emit_chunks(start, size, triangles, out);
+            let sub = emit_chunks(leaf, start, size, triangles, out);
             out[at].child[slot] = WideNode::inner_word(sub);
         }
         start += size;
@@ -240,27 +242,31 @@ fn emit_chunks(first: u32, count: u32, triangles: &[Triangle], out: &mut Vec<Wid
     at as u32
 }
 
-/// Which binary nodes a trained bake's wide nodes merge.
+/// Which binary nodes a trained bake's wide nodes merge: by area
+/// ([`Opening::Area`]) or by the training rays' visits
+/// ([`Opening::Visits`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum WideOpening {
-    /// Open the children of largest surface area ([`Opening::Area`]).
+    /// Open the children of largest surface area (what an SAH bake does).
     Area,
-    /// Open the children the training rays visit most
-    /// ([`Opening::Visits`]).
+    /// Open the children the training rays visit most, so their frequent
+    /// paths take the fewest wide steps.
     #[default]
     Rays,
 }
 
-/// Where a wide node's per-octant child orders come from.
+/// Where a wide node's per-octant child orders come from: the kernels'
+/// ([`collapse`]) or the training rays' ([`choose_orders`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum WideOrder {
-    /// The order the merged binary nodes' kernels give
-    /// ([`collapse`]): the wide traversal tests the binary traversal's
-    /// triangles in its order.
+    /// The order the merged binary nodes' kernels give: the wide traversal
+    /// tests the binary traversal's triangles in its order.
     #[default]
     Kernels,
     /// Per node and octant, the permutation of its children that costs the
-    /// training rays least ([`choose_orders`]).
+    /// training rays least.
     Rays,
 }
 

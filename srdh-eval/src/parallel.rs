@@ -40,7 +40,7 @@ pub(crate) fn trace_par(rays: &[Ray], answers: &mut [bool], trace: impl Fn(&Ray)
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sah::{build_sah, SahConfig};
+    use srdh_build::sah::{build_sah, SahConfig};
     use srdh_core::{occluded_batch, Triangle};
 
     #[test]

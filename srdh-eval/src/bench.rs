@@ -2,18 +2,18 @@
 //! shadow rays of a small pre-render, test on a larger render, and compare
 //! cost, throughput and bake time side by side.
 
-use crate::allhits::AllHits;
-use crate::bake::{bake_timed, bake_with_rays_timed, finish_wide, srdh_stage, BakeConfig};
-use crate::blob::encode_blob;
 use crate::eval::{count, time_interleaved, time_pass, Counts};
-use crate::kernels::oracle_stats;
-use crate::raygen::shadow_rays;
-use crate::sah::{build_sah, BuildError};
-use crate::scene::Scene;
-use crate::srdh::{KernelSet, SrdhConfig, TopKernels};
-use crate::tree::Bvh;
 use rayon::prelude::*;
 use serde::Serialize;
+use srdh_build::allhits::AllHits;
+use srdh_build::bake::{bake_timed, bake_with_rays_timed, finish_wide, srdh_stage, BakeConfig};
+use srdh_build::blob::encode_blob;
+use srdh_build::kernels::oracle_stats;
+use srdh_build::raygen::shadow_rays;
+use srdh_build::sah::{build_sah, BuildError};
+use srdh_build::scene::Scene;
+use srdh_build::srdh::{KernelSet, SrdhConfig, TopKernels};
+use srdh_build::tree::Bvh;
 use srdh_core::{occluded, occluded_counted_with_order, Kernel, Ray, TraversalStats};
 use std::borrow::Cow;
 use std::time::Instant;
@@ -32,7 +32,7 @@ pub struct BenchConfig {
     /// Test on these rays instead of rendering them.
     pub test_rays: Option<Vec<Ray>>,
     /// Train on these rays instead of the `train_res` pre-render (a
-    /// renderer's own; see [`crate::bake::bake_with_rays`]).
+    /// renderer's own; see [`srdh_build::bake::bake_with_rays`]).
     pub train_rays: Option<Vec<Ray>>,
     /// The SRDH build's parameters (its kernel set is overridden per method).
     pub srdh: SrdhConfig,
@@ -135,7 +135,7 @@ impl Spread {
 }
 
 /// The hit price exponent each SRDH build kept (see
-/// [`crate::srdh::build_srdh_reported`]).
+/// [`srdh_build::srdh::build_srdh_reported`]).
 #[derive(Clone, Copy, Debug, Default, Serialize)]
 pub struct KeptHitExponents {
     /// `srdh-lr`.
@@ -147,7 +147,7 @@ pub struct KeptHitExponents {
 }
 
 /// The axis the direction kernels of each SRDH build's kept top were priced
-/// on: `"split"` or `"any"` (see [`crate::srdh::KernelAxes`]; `srdh-lr` has
+/// on: `"split"` or `"any"` (see [`srdh_build::srdh::KernelAxes`]; `srdh-lr` has
 /// no direction kernels).
 #[derive(Clone, Copy, Debug, Default, Serialize)]
 pub struct KeptKernelAxes {
@@ -159,7 +159,7 @@ pub struct KeptKernelAxes {
 
 /// The estimate each SRDH build's kept top chose its first levels by:
 /// `"one-level"` or `"two-level"` (see
-/// [`crate::srdh::SrdhConfig::two_level_levels`]).
+/// [`srdh_build::srdh::SrdhConfig::two_level_levels`]).
 #[derive(Clone, Copy, Debug, Default, Serialize)]
 pub struct KeptEstimates {
     /// `srdh-lr`.
@@ -172,7 +172,7 @@ pub struct KeptEstimates {
 
 /// The kernel set each SRDH build with the `all` kernels kept its tree
 /// shaped with, `"all"` or `"lr"`, when both were tried
-/// ([`crate::srdh::TopKernels::Both`]).
+/// ([`srdh_build::srdh::TopKernels::Both`]).
 #[derive(Clone, Copy, Debug, Default, Serialize)]
 pub struct KeptShapings {
     /// `srdh-all`.
@@ -183,7 +183,7 @@ pub struct KeptShapings {
 
 /// Whether each SRDH build kept the SAH tree with kernels chosen from its
 /// rays, which they found cheaper than the restructured tree (see
-/// [`crate::bake::srdh_stage`]).
+/// [`srdh_build::bake::srdh_stage`]).
 #[derive(Clone, Copy, Debug, Default, Serialize)]
 pub struct KeptSahTree {
     /// `srdh-lr`.
@@ -281,7 +281,7 @@ pub enum BenchError {
     Build(#[from] BuildError),
     /// A blob could not be encoded.
     #[error(transparent)]
-    Blob(#[from] crate::blob::BlobWriteError),
+    Blob(#[from] srdh_build::blob::BlobWriteError),
     /// Two methods disagree on a ray's answer: a bug, never a trade-off.
     #[error("{method} answers test ray {ray} differently from the SAH tree")]
     AnswersDiffer {
@@ -397,8 +397,7 @@ pub fn run_bench(
         });
     }
     let bake = |kernels: KernelSet| BakeConfig {
-        kernels,
-        srdh: config.srdh,
+        srdh: config.srdh.with_kernels(kernels),
         kernel_passes: config.kernel_passes,
         ..BakeConfig::default()
     };
@@ -410,7 +409,7 @@ pub fn run_bench(
     };
     let (ordered, ordered_s) = timed(|| {
         finished(
-            crate::bake::ordered(&sah, &train, &hits, &bake(KernelSet::All)),
+            srdh_build::bake::ordered(&sah, &train, &hits, &bake(KernelSet::All)),
             &train,
             KernelSet::All,
         )
@@ -501,7 +500,7 @@ pub fn run_bench(
         progress.stage("kernel choice on the test rays (perfect information)");
         let (ordered_perfect, ordered_perfect_s) = timed(|| {
             finished(
-                crate::bake::ordered(&sah, &test_rays, &test_hits, &bake(KernelSet::All)),
+                srdh_build::bake::ordered(&sah, &test_rays, &test_hits, &bake(KernelSet::All)),
                 &test_rays,
                 KernelSet::All,
             )

@@ -7,8 +7,8 @@
 //! same rays ([`crate::eval::count`]): the picture is the data.
 
 use crate::eval::{count_ray, Counts};
-use crate::raygen::PixelRays;
 use rayon::prelude::*;
+use srdh_build::raygen::PixelRays;
 use srdh_core::{BvhView, TraversalStats, WideStats};
 
 /// The largest N of an N×N render: a picture, not a ray set, so a few
@@ -166,9 +166,9 @@ pub fn render(
 mod tests {
     use super::*;
     use crate::eval::count;
-    use crate::raygen::shadow_rays_with_pixels;
-    use crate::sah::{build_sah, SahConfig};
-    use crate::scene::{Camera, Light, Scene};
+    use srdh_build::raygen::shadow_rays_with_pixels;
+    use srdh_build::sah::{build_sah, SahConfig};
+    use srdh_build::scene::{Camera, Light, Scene};
     use srdh_core::{Kernel, Triangle};
 
     /// A floor, a floating panel that shadows part of it, and a wall; two

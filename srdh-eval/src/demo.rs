@@ -22,7 +22,7 @@ use std::io::{self, Write};
 use glam::{vec3, DVec3, Quat, Vec3};
 use srdh_core::Triangle;
 
-use crate::scene::{Camera, Light, Scene};
+use srdh_build::scene::{Camera, Light, Scene};
 
 /// Inner size of the room: x width, y height, z depth.
 const ROOM: Vec3 = Vec3::new(4.2, 2.6, 4.6);

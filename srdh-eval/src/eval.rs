@@ -219,6 +219,7 @@ pub fn time_interleaved(
 
 /// Which loop a timed trace runs.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 pub enum Traversal {
     /// [`occluded`]: the wide tree where the view has one.
     #[default]

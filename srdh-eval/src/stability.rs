@@ -6,9 +6,9 @@
 //! method is a claim about the mean and the spread of such sets.
 
 use crate::bench::{run_bench, BenchConfig, BenchError, Progress, Spread};
-use crate::sah::BuildError;
-use crate::scene::Scene;
 use serde::Serialize;
+use srdh_build::sah::BuildError;
+use srdh_build::scene::Scene;
 
 /// The methods whose cost depends on the training set.
 pub const TRAINED_METHODS: [&str; 3] = ["ordered", "srdh-lr", "srdh-all"];

@@ -4,21 +4,22 @@
 //! render of the changed setup is compared with the best fixed SAH order on
 //! the same rays.
 
-use crate::allhits::AllHits;
-use crate::bake::{ordered, srdh_stage, BakeConfig};
 use crate::bench::Progress;
-use crate::raygen::{shadow_rays, shadow_rays_with_pixels};
-use crate::refit::{cheapest, cost_per_ray, fixed_cost_per_ray, refit_tree};
-use crate::sah::{build_sah, BuildError};
-use crate::scene::{Light, Scene};
-use crate::tree::Bvh;
 use glam::DVec3;
 use serde::Serialize;
+use srdh_build::allhits::AllHits;
+use srdh_build::auto::auto_from_scene;
+use srdh_build::bake::{ordered, srdh_stage, BakeConfig};
+use srdh_build::raygen::shadow_rays;
+use srdh_build::refit::{cheapest, cost_per_ray, fixed_cost_per_ray, refit_tree};
+use srdh_build::sah::{build_sah, BuildError};
+use srdh_build::scene::{Camera, Light, Scene};
+use srdh_build::tree::Bvh;
 use srdh_core::{Kernel, Ray};
 use std::time::Instant;
 
 /// The methods of a moves report, in order.
-pub const METHODS: [&str; 5] = ["sah-best", "ordered", "srdh", "refit", "select"];
+pub const METHODS: [&str; 7] = ["sah-best", "ordered", "srdh", "refit", "select", "multi", "auto"];
 
 /// What to run.
 #[derive(Clone, Debug)]
@@ -28,7 +29,7 @@ pub struct MovesConfig {
     /// Seed of the test render.
     pub test_seed: u64,
     /// Resolution of the pre-render `refit` and `select` re-choose kernels
-    /// from (and of the grid `select` chooses on).
+    /// from; `select` chooses on a render of twice this resolution.
     pub refit_res: u32,
     /// The bakes of the original setup (`train_res`, seeds, kernels, build).
     pub bake: BakeConfig,
@@ -66,6 +67,15 @@ pub struct BestFixed {
     pub cost_per_ray: f64,
 }
 
+/// One candidate of `select` and its cost per ray on the rays it chooses on.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Candidate {
+    /// `srdh refit`, `sah refit` or a fixed order (`sah-left`, …).
+    pub name: String,
+    /// Box plus triangle tests per choosing ray.
+    pub cost_per_ray: f64,
+}
+
 /// One method on one case.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct MethodCost {
@@ -91,6 +101,11 @@ pub struct CaseReport {
     pub methods: Vec<MethodCost>,
     /// What `select` kept: `srdh refit`, `sah refit` or a fixed order.
     pub selected: String,
+    /// The rays `select` chose on.
+    pub select_rays: usize,
+    /// Every candidate `select` weighed, with its cost on those rays, in
+    /// the order that breaks ties (the first of equals is kept).
+    pub select_candidates: Vec<Candidate>,
     /// Milliseconds `select` took on one run, its two pre-renders included
     /// (not repeatable, unlike the costs).
     #[serde(skip)]
@@ -104,12 +119,14 @@ pub struct MovesReport {
     pub scene: String,
     /// Triangles in the scene.
     pub triangles: usize,
+    /// The views `multi` trains on ([`multi_views`]), by name.
+    pub multi_views: Vec<String>,
     /// Every case, in [`cases`]' order.
     pub cases: Vec<CaseReport>,
 }
 
 /// The fixed orders of the SAH baseline, with their report names.
-const FIXED: [(&str, Kernel); 4] = [
+pub(crate) const FIXED: [(&str, Kernel); 4] = [
     ("sah-left", Kernel::LeftFirst),
     ("sah-right", Kernel::RightFirst),
     ("sah-ftb", Kernel::FrontToBack),
@@ -162,6 +179,57 @@ fn moved_light(light: &Light, by: DVec3) -> Light {
     }
 }
 
+/// `camera` walked `percent`% of the way to its target.
+fn walked(camera: Camera, percent: u32) -> Camera {
+    let eye = DVec3::from_array(camera.eye);
+    let view = DVec3::from_array(camera.target) - eye;
+    Camera {
+        eye: (eye + view * (f64::from(percent) / 100.0)).to_array(),
+        ..camera
+    }
+}
+
+/// `camera` turned `degrees` about its up axis at the eye (counter-clockwise
+/// seen from above), as far from its target as before.
+fn turned(camera: Camera, degrees: i32) -> Camera {
+    let eye = DVec3::from_array(camera.eye);
+    let view = DVec3::from_array(camera.target) - eye;
+    let up = DVec3::from_array(camera.up).normalize_or_zero();
+    let (sin, cos) = f64::from(degrees).to_radians().sin_cos();
+    // Rodrigues' rotation of the view direction about the up axis.
+    let turned = view * cos + up.cross(view) * sin + up * up.dot(view) * (1.0 - cos);
+    Camera {
+        target: (eye + turned).to_array(),
+        ..camera
+    }
+}
+
+/// The turns of the extra views `multi` trains on, in degrees about the
+/// camera's up axis. None is a test case's: the suite turns 30°, 90° and
+/// 180°, each between two of these views or the original (0°/45°,
+/// 45°/135°, 135°/−135°), so no test view is trained on.
+pub const MULTI_TURNS: [i32; 4] = [45, -45, 135, -135];
+
+/// The walk of the extra view `multi` trains on, in percent of the way to
+/// the camera's target: between the suite's 20% and 50%, neither of them.
+pub const MULTI_WALK_PERCENT: u32 = 35;
+
+/// The cameras `multi` trains on, each with its name: the original, then
+/// the original turned by each of [`MULTI_TURNS`] and walked
+/// [`MULTI_WALK_PERCENT`]. The lights stay as they are.
+#[must_use]
+pub fn multi_views(camera: Camera) -> Vec<(String, Camera)> {
+    let mut views = vec![("original".to_owned(), camera)];
+    for degrees in MULTI_TURNS {
+        views.push((format!("turn {degrees}°"), turned(camera, degrees)));
+    }
+    views.push((
+        format!("walk {MULTI_WALK_PERCENT}%"),
+        walked(camera, MULTI_WALK_PERCENT),
+    ));
+    views
+}
+
 /// The changed setups, derived from `scene` itself:
 /// - `unchanged`;
 /// - the camera walked 5%, 20% and 50% of the way to its target;
@@ -183,22 +251,25 @@ pub fn cases(scene: &Scene) -> Vec<Case> {
     };
     let mut out = vec![case("unchanged".to_owned(), scene.clone())];
     let camera = scene.camera;
+    let with_camera = |camera: Camera| Scene {
+        camera,
+        ..scene.clone()
+    };
+    for percent in [5, 20, 50] {
+        out.push(case(
+            format!("walk {percent}%"),
+            with_camera(walked(camera, percent)),
+        ));
+    }
+    for degrees in [30, 90, 180] {
+        out.push(case(
+            format!("turn {degrees}°"),
+            with_camera(turned(camera, degrees)),
+        ));
+    }
     let eye = DVec3::from_array(camera.eye);
     let view = DVec3::from_array(camera.target) - eye;
-    for percent in [5, 20, 50] {
-        let mut s = scene.clone();
-        s.camera.eye = (eye + view * (f64::from(percent) / 100.0)).to_array();
-        out.push(case(format!("walk {percent}%"), s));
-    }
     let up = DVec3::from_array(camera.up).normalize_or_zero();
-    for degrees in [30, 90, 180] {
-        let (sin, cos) = f64::from(degrees).to_radians().sin_cos();
-        // Rodrigues' rotation of the view direction about the up axis.
-        let turned = view * cos + up.cross(view) * sin + up * up.dot(view) * (1.0 - cos);
-        let mut s = scene.clone();
-        s.camera.target = (eye + turned).to_array();
-        out.push(case(format!("turn {degrees}°"), s));
-    }
     let mut raised = scene.clone();
     raised.camera.eye = (eye + up * (0.25 * view.length())).to_array();
     out.push(case("raised".to_owned(), raised));
@@ -234,38 +305,56 @@ pub fn cases(scene: &Scene) -> Vec<Case> {
     out
 }
 
-/// The original setup's trained trees.
-struct Trained {
-    ordered: Bvh,
-    srdh: Bvh,
+/// The original setup's trained trees, with the rays each was trained on.
+pub(crate) struct Trained {
+    /// The original view's pre-render.
+    pub(crate) rays: Vec<Ray>,
+    /// The SAH tree with kernels and leaf orders chosen from `rays`.
+    pub(crate) ordered: Bvh,
+    /// The SRDH bake on `rays`.
+    pub(crate) srdh: Bvh,
+    /// The union of the pre-renders of [`multi_views`], the same size each.
+    pub(crate) multi_rays: Vec<Ray>,
+    /// The SRDH bake on `multi_rays`.
+    pub(crate) multi: Bvh,
 }
 
 impl Trained {
-    fn new(scene: &Scene, sah: &Bvh, config: &BakeConfig) -> Result<Trained, BuildError> {
-        let rays = shadow_rays(scene, &sah.view(), config.train_res, config.train_seed);
+    /// Bake `scene` at `config.train_res` on `sah`, its SAH tree.
+    pub(crate) fn new(scene: &Scene, sah: &Bvh, config: &BakeConfig) -> Result<Trained, BuildError> {
+        let render = |s: &Scene| shadow_rays(s, &sah.view(), config.train_res, config.train_seed);
+        let rays = render(scene);
         let hits = AllHits::trace(sah, &rays);
         let ordered = ordered(sah, &rays, &hits, config);
         let (srdh, _) = srdh_stage(&scene.triangles, sah, &rays, &hits, config)?;
-        Ok(Trained { ordered, srdh })
+        // The first view is the original, whose render is `rays`.
+        let mut multi_rays = rays.clone();
+        let mut view = scene.clone();
+        for (_, camera) in multi_views(scene.camera).into_iter().skip(1) {
+            view.camera = camera;
+            multi_rays.extend(render(&view));
+        }
+        let multi_hits = AllHits::trace(sah, &multi_rays);
+        let (multi, _) = srdh_stage(&scene.triangles, sah, &multi_rays, &multi_hits, config)?;
+        Ok(Trained {
+            rays,
+            ordered,
+            srdh,
+            multi_rays,
+            multi,
+        })
     }
 }
 
-/// The rays of the pixels with odd row and column of a `2·res`×`2·res`
-/// render: a `res`×`res` grid that shares no pixel centre with a
-/// `res`×`res` render (centres at (4k + 3)/(8·res) against (4k + 2)/(8·res)
-/// of the image), so a second pre-render of the same size, disjoint from
-/// the first.
-fn offset_grid_rays(scene: &Scene, sah: &Bvh, res: u32, seed: u64) -> Vec<Ray> {
-    let double = res.saturating_mul(2);
-    let render = shadow_rays_with_pixels(scene, &sah.view(), double, seed);
-    let n = u64::from(double);
-    render
-        .pixels
-        .iter()
-        .zip(&render.rays)
-        .filter(|(&p, _)| (p % n) % 2 == 1 && (p / n) % 2 == 1)
-        .map(|(_, r)| *r)
-        .collect()
+/// The rays `select` chooses on: a `2·res`×`2·res` render, which shares no
+/// pixel centre with the `res`×`res` pre-render the refits see (centres at
+/// odd multiples of 1/(4·res) against even ones), nor with a test render
+/// at `4·res` (odd multiples of 1/(8·res) against even ones), so the
+/// choice is made on rays neither the refits nor the test have. Four times
+/// the pre-render's rays: on fewer (its odd rows and columns alone), the
+/// choice follows noise where the candidates' costs are close.
+fn choosing_rays(scene: &Scene, sah: &Bvh, res: u32, seed: u64) -> Vec<Ray> {
+    shadow_rays(scene, &sah.view(), res.saturating_mul(2), seed)
 }
 
 /// Run every case of [`cases`] on `scene`.
@@ -283,22 +372,32 @@ pub fn run_moves(
     let sah = build_sah(&scene.triangles, &bake.srdh.sah)?;
     progress.stage(&format!("bakes of the original setup ({0}×{0})", bake.train_res));
     let original = Trained::new(scene, &sah, bake)?;
+    // What `srdh bake --method auto` keeps, its ladder topped at `train_res`.
+    let (original_auto, _, _) = auto_from_scene(scene, &sah, bake)?;
     let mut reports = Vec::new();
     for case in cases(scene) {
         progress.stage(&case.name);
         let retrained;
-        let trained = match case.train_res {
+        let (trained, auto) = match case.train_res {
             Some(train_res) => {
-                retrained = Trained::new(scene, &sah, &BakeConfig { train_res, ..*bake })?;
-                &retrained
+                let smaller = BakeConfig { train_res, ..*bake };
+                retrained = (
+                    Trained::new(scene, &sah, &smaller)?,
+                    auto_from_scene(scene, &sah, &smaller)?.0,
+                );
+                (&retrained.0, &retrained.1)
             }
-            None => &original,
+            None => (&original, &original_auto),
         };
-        reports.push(run_case(&case, &sah, trained, config));
+        reports.push(run_case(&case, &sah, trained, auto, config));
     }
     Ok(MovesReport {
         scene: scene_name.to_owned(),
         triangles: scene.triangles.len(),
+        multi_views: multi_views(scene.camera)
+            .into_iter()
+            .map(|(name, _)| name)
+            .collect(),
         cases: reports,
     })
 }
@@ -313,7 +412,7 @@ fn ratio(cost: f64, best: f64) -> f64 {
 }
 
 /// One case: the test render, the fixed orders, and each method.
-fn run_case(case: &Case, sah: &Bvh, trained: &Trained, config: &MovesConfig) -> CaseReport {
+fn run_case(case: &Case, sah: &Bvh, trained: &Trained, auto: &Bvh, config: &MovesConfig) -> CaseReport {
     let changed = &case.scene;
     let test = shadow_rays(changed, &sah.view(), config.test_res, config.test_seed);
     let fixed: Vec<f64> = FIXED
@@ -332,26 +431,33 @@ fn run_case(case: &Case, sah: &Bvh, trained: &Trained, config: &MovesConfig) -> 
     let start = Instant::now();
     let seed = config.bake.train_seed;
     let pre = shadow_rays(changed, &sah.view(), config.refit_res, seed);
-    let choose_on = offset_grid_rays(changed, sah, config.refit_res, seed);
+    let choose_on = choosing_rays(changed, sah, config.refit_res, seed);
     let (srdh_refit, _) = refit_tree(&trained.srdh, &pre, &config.bake);
     let (sah_refit, _) = refit_tree(sah, &pre, &config.bake);
     // The fixed orders are priced in place, not copied: the first of equals
     // is kept, refits before fixed orders.
-    let (refit_best, refit_costs) = cheapest(&[&srdh_refit, &sah_refit], &choose_on);
-    let mut chosen = refit_best;
-    let mut least = refit_costs[refit_best];
-    for (i, &(_, kernel)) in FIXED.iter().enumerate() {
-        let cost = fixed_cost_per_ray(sah, kernel, &choose_on);
-        if cost < least {
-            (chosen, least) = (i + 2, cost);
+    let (_, refit_costs) = cheapest(&[&srdh_refit, &sah_refit], &choose_on);
+    let mut candidates: Vec<Candidate> = ["srdh refit", "sah refit"]
+        .iter()
+        .zip(refit_costs)
+        .map(|(name, cost_per_ray)| Candidate {
+            name: (*name).to_owned(),
+            cost_per_ray,
+        })
+        .collect();
+    for &(name, kernel) in &FIXED {
+        candidates.push(Candidate {
+            name: name.to_owned(),
+            cost_per_ray: fixed_cost_per_ray(sah, kernel, &choose_on),
+        });
+    }
+    let mut chosen = 0;
+    for (i, c) in candidates.iter().enumerate() {
+        if c.cost_per_ray < candidates[chosen].cost_per_ray {
+            chosen = i;
         }
     }
     let select_ms = start.elapsed().as_secs_f64() * 1e3;
-    let selected = match chosen {
-        0 => "srdh refit".to_owned(),
-        1 => "sah refit".to_owned(),
-        i => FIXED[i - 2].0.to_owned(),
-    };
     let select = match chosen {
         0 => cost_per_ray(&srdh_refit, &test),
         1 => cost_per_ray(&sah_refit, &test),
@@ -363,6 +469,8 @@ fn run_case(case: &Case, sah: &Bvh, trained: &Trained, config: &MovesConfig) -> 
         cost_per_ray(&trained.srdh, &test),
         cost_per_ray(&srdh_refit, &test),
         select,
+        cost_per_ray(&trained.multi, &test),
+        cost_per_ray(auto, &test),
     ];
     let methods = METHODS
         .iter()
@@ -378,7 +486,9 @@ fn run_case(case: &Case, sah: &Bvh, trained: &Trained, config: &MovesConfig) -> 
         test_rays: test.len(),
         best_fixed,
         methods,
-        selected,
+        selected: candidates[chosen].name.clone(),
+        select_rays: choose_on.len(),
+        select_candidates: candidates,
         select_ms,
     }
 }
@@ -428,6 +538,15 @@ mod tests {
         }
         let added = &all[names.iter().position(|n| *n == "light added").unwrap()].scene;
         assert_eq!(added.lights.len(), lights + 1);
+        // `multi` trains on the original view and on views no case tests.
+        let views = multi_views(scene.camera);
+        assert_eq!(views.len(), 1 + MULTI_TURNS.len() + 1);
+        assert_eq!(views[0].1, scene.camera);
+        for (name, camera) in &views[1..] {
+            for c in &all {
+                assert_ne!(*camera, c.scene.camera, "{name} is the camera of {}", c.name);
+            }
+        }
     }
 
     /// The costs are exact counts: a second run repeats the first exactly;
@@ -464,21 +583,58 @@ mod tests {
             for m in &c.methods {
                 assert_eq!(m.ratio, ratio(m.cost_per_ray, c.best_fixed.cost_per_ray));
             }
+            // select keeps the first of the cheapest on its choosing rays,
+            // so never a candidate dearer there than any fixed order.
+            let costs: Vec<f64> = c.select_candidates.iter().map(|k| k.cost_per_ray).collect();
+            assert_eq!(costs.len(), 2 + FIXED.len());
+            let kept = c
+                .select_candidates
+                .iter()
+                .position(|k| k.name == c.selected)
+                .unwrap();
+            assert!(
+                costs[..kept].iter().all(|&k| k > costs[kept]),
+                "{}: {costs:?}",
+                c.case
+            );
+            assert!(costs.iter().all(|&k| k >= costs[kept]), "{}: {costs:?}", c.case);
         }
         assert_eq!(first.cases[0].case, "unchanged");
         assert!(first.cases[0].test_rays > 0);
+        // auto is the tree `srdh bake --method auto` writes for the setup.
+        let sah = build_sah(&scene.triangles, &config.bake.srdh.sah).unwrap();
+        let test = shadow_rays(&scene, &sah.view(), config.test_res, config.test_seed);
+        let (baked, _) = srdh_build::auto::bake_auto(&scene, &config.bake).unwrap();
+        let auto = first.cases[0].methods.iter().find(|m| m.name == "auto").unwrap();
+        assert_eq!(auto.cost_per_ray, cost_per_ray(&baked, &test));
     }
 
-    /// The second grid shares no pixel with the first render, and is as large.
+    /// The choosing render shares no pixel with the refits' pre-render nor
+    /// with the default test render, and has four times the pixels.
     #[test]
-    fn the_choosing_grid_is_disjoint_from_the_refit_render() {
+    fn the_choosing_render_is_disjoint_from_the_refit_and_test_renders() {
         let scene = city(2000, 4);
-        let sah = build_sah(&scene.triangles, &crate::sah::SahConfig::default()).unwrap();
-        let first = shadow_rays(&scene, &sah.view(), 8, 1);
-        let second = offset_grid_rays(&scene, &sah, 8, 1);
-        assert!(!second.is_empty());
-        for r in &second {
-            assert!(!first.iter().any(|f| f.origin == r.origin), "a shared origin");
+        let sah = build_sah(&scene.triangles, &srdh_build::sah::SahConfig::default()).unwrap();
+        let config = MovesConfig::default();
+        let res = config.refit_res;
+        let first = shadow_rays(&scene, &sah.view(), res, 1);
+        let test = shadow_rays(&scene, &sah.view(), config.test_res, config.test_seed);
+        let choose = choosing_rays(&scene, &sah, res, 1);
+        assert!(
+            choose.len() > 3 * first.len(),
+            "{} against {}",
+            choose.len(),
+            first.len()
+        );
+        for r in &choose {
+            assert!(
+                !first.iter().any(|f| f.origin == r.origin),
+                "shared with the pre-render"
+            );
+            assert!(
+                !test.iter().any(|t| t.origin == r.origin),
+                "shared with the test render"
+            );
         }
     }
 }

@@ -1,15 +1,15 @@
 //! Any-hit throughput of the baked trees, side by side: the embedded demo
 //! scene baked by each method, traced on the shadow rays of a 128×128
 //! render, one thread; and the validation a mapped blob gets before its
-//! first ray. `cargo bench -p srdh-build --bench trace`.
+//! first ray. `cargo bench -p srdh-eval --bench trace`.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use srdh_build::bake::{bake, BakeConfig, Method};
 use srdh_build::blob::encode_blob;
-use srdh_build::demo::demo_scene;
 use srdh_build::raygen::shadow_rays;
 use srdh_build::sah::{build_sah, SahConfig};
 use srdh_core::{occluded, BvhView};
+use srdh_eval::demo::demo_scene;
 use std::hint::black_box;
 
 fn trace(c: &mut Criterion) {

@@ -2,14 +2,14 @@
 //! every blob, and keep the per-pixel costs: what `srdh demo` prints and
 //! draws. (`srdh bench` compares the research baselines as well.)
 
-use crate::bake::{bake_timed, BakeConfig, Method};
 use crate::bench::Progress;
-use crate::blob::{encode_blob, BlobWriteError};
 use crate::eval::time_passes;
-use crate::raygen::shadow_rays_with_pixels;
 use crate::render::{render, Render, RenderError};
-use crate::sah::BuildError;
-use crate::scene::Scene;
+use srdh_build::bake::{bake_timed, BakeConfig, Method};
+use srdh_build::blob::{encode_blob, BlobWriteError};
+use srdh_build::raygen::shadow_rays_with_pixels;
+use srdh_build::sah::BuildError;
+use srdh_build::scene::Scene;
 use std::time::{Duration, Instant};
 
 /// What to run.
@@ -106,7 +106,7 @@ pub fn compare(
     let mut rows = Vec::new();
     let mut train_rays = 0;
     for method in METHODS {
-        progress.stage(&format!("baking: {}", method_name(method)));
+        progress.stage(&format!("baking: {}", method.name()));
         let bake = BakeConfig {
             method,
             train_res: config.train_res,
@@ -159,22 +159,12 @@ pub fn compare(
     })
 }
 
-/// The `srdh bake --method` value of `method`.
-#[must_use]
-pub const fn method_name(method: Method) -> &'static str {
-    match method {
-        Method::Sah => "sah",
-        Method::Ordered => "ordered",
-        Method::Srdh => "srdh",
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bake::bake;
     use crate::eval::count;
-    use crate::raygen::shadow_rays;
+    use srdh_build::bake::bake;
+    use srdh_build::raygen::shadow_rays;
 
     /// Each row's tree is the plain bake of its method, and its costs are
     /// what counting the `srdh rays` rays through that bake gives.

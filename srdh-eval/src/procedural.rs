@@ -11,8 +11,8 @@
 //! `city:250000:7` (`KIND:TRIANGLES[:SEED]`), which is what
 //! `srdh bake --procedural` takes.
 
-use crate::raygen::splitmix64;
-use crate::scene::{Camera, Light, Scene};
+use srdh_build::raygen::splitmix64;
+use srdh_build::scene::{Camera, Light, Scene};
 use srdh_core::{Triangle, MAX_TRIANGLES};
 use std::collections::TryReserveError;
 use std::fmt;
@@ -432,8 +432,8 @@ mod tests {
 
     #[test]
     fn the_camera_sees_buildings_and_some_rays_are_shadowed() {
-        use crate::raygen::shadow_rays;
-        use crate::sah::{build_sah, SahConfig};
+        use srdh_build::raygen::shadow_rays;
+        use srdh_build::sah::{build_sah, SahConfig};
         let scene = city(50_000, 0);
         let bvh = build_sah(&scene.triangles, &SahConfig::default()).unwrap();
         let rays = shadow_rays(&scene, &bvh.view(), 32, 0);
