@@ -381,9 +381,9 @@ mod tests {
             return;
         }
         for name in ["cornell_box", "bunny", "sibenik"] {
-            let scene = Scene::load(&shared.join("scenes").join(name).join("scene.toml")).unwrap();
+            let scene = Scene::load(shared.join("scenes").join(name).join("scene.toml")).unwrap();
             let dir = shared.join("rays").join(name);
-            let rays = read_rays(&dir.join("eval256.rays")).unwrap();
+            let rays = read_rays(dir.join("eval256.rays")).unwrap();
             let expected = std::fs::read(dir.join("eval256.embree.occ")).unwrap();
             let embree = EmbreeScene::new(&scene.triangles).unwrap();
             let answers: Vec<u8> = rays.iter().map(|r| u8::from(embree.occluded(r))).collect();

@@ -10,7 +10,7 @@
 use ab_glyph::{point, Font, FontRef, PxScale, ScaleFont};
 use anyhow::{bail, Context};
 use plotters::prelude::*;
-use srdh_build::render::Render;
+use srdh_eval::render::Render;
 
 /// The text's typeface: Ubuntu Light, embedded by `epaint_default_fonts`
 /// with its licence (Ubuntu Font Licence 1.0), so nothing is looked up at
@@ -426,8 +426,8 @@ fn encode_png(rgb: &[u8], width: u32, height: u32) -> anyhow::Result<Vec<u8>> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use srdh_build::eval::Counts;
-    use srdh_build::render::TreeCost;
+    use srdh_eval::eval::Counts;
+    use srdh_eval::render::TreeCost;
 
     fn decode(bytes: &[u8]) -> (u32, u32, Vec<u8>) {
         let mut reader = png::Decoder::new(bytes).read_info().unwrap();

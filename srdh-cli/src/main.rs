@@ -23,10 +23,33 @@ struct Cli {
 enum Command {
     /// Bake a scene into a blob.
     ///
-    /// The scene is a `scene.toml` or, with `--procedural`, generated in
-    /// memory: `srdh bake --procedural city:10M -o city.srdh` bakes ten
+    /// By default (`--method auto`) the bake trains the SAH tree with
+    /// chosen kernels (ordered) and SRDH trees with the lr and with all four
+    /// kernels on pre-renders from 8×8 up, and keeps, of those and the SAH
+    /// tree under its best fixed order, the simplest that validation rays
+    /// (a pre-render sharing no pixel with the training ones) find no
+    /// richer one beats by 1% of the SAH tree's cost. It prints what each
+    /// candidate cost and why it kept one; the blob records the method,
+    /// the training rays and the reason, which `srdh info` shows.
+    /// `--preset` sets how much bake time to spend; `--help-experimental`
+    /// lists the research switches this help leaves out.
+    ///
+    /// The scene is a `scene.toml`, a bare mesh (`.obj`, `.gltf` or `.glb`;
+    /// a glTF's node transforms applied), or, with `--procedural`, generated
+    /// in memory: `srdh bake --procedural city:10M -o city.srdh` bakes ten
     /// million triangles without writing an OBJ. Prints the time of each
     /// stage (SAH build, training render, all-hits, SRDH build, write).
+    ///
+    /// The trained methods (ordered, srdh) learn from shadow rays: those of
+    /// `--train-rays` files (a renderer's own; the scene then needs no
+    /// camera or lights), or those of a pre-render from the scene's camera
+    /// to its lights. `--camera` and `--light` replace the scene's; a bare
+    /// mesh has neither, so give `--light`, and the camera defaults to a
+    /// view of the whole mesh. A scene that gives no camera needs
+    /// `--camera` (or `--train-rays`). For example: `srdh bake mesh.glb
+    /// --light 0,10,0 -o mesh.srdh`, `srdh bake mesh.obj --light 0,10,0
+    /// --camera 0,2,8,0,1,0 -o mesh.srdh`, or `srdh bake mesh.glb
+    /// --train-rays renderer.rays -o mesh.srdh`.
     ///
     /// The blob is written to a hidden temporary file beside the output,
     /// `.NAME.XXXXXX.tmp`, and renamed over the output once complete and
@@ -98,7 +121,8 @@ enum Command {
     /// SAH tree) and each input under each of the four fixed orders. The one
     /// cheapest on the validation rays is written. The inputs must hold the
     /// same triangles (in any order). Costs are exact counts, so a run
-    /// repeats.
+    /// repeats. `--in-place` runs srdh-core's run-time refit of one blob
+    /// instead (what an engine runs with no builder).
     Refit(commands::refit::Args),
     /// Describe a blob: nodes, depth, leaf sizes, kernels, bytes.
     Info(commands::info::Args),
@@ -107,7 +131,7 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    let cli = match Cli::try_parse() {
+    let cli = match parse() {
         Ok(cli) => cli,
         Err(e) => return usage_error(&e),
     };
@@ -139,6 +163,17 @@ fn main() -> ExitCode {
             ExitCode::FAILURE
         }
     }
+}
+
+/// The command line, parsed: `srdh bake`'s research switches are hidden
+/// from its help unless `--help-experimental` asks for them.
+fn parse() -> Result<Cli, clap::Error> {
+    use clap::{CommandFactory, FromArgMatches};
+    let experimental = std::env::args_os().any(|a| a == "--help-experimental");
+    let command = Cli::command().mut_subcommand("bake", |bake| {
+        commands::bake_config::experimental(bake, experimental)
+    });
+    Cli::from_arg_matches(&command.try_get_matches()?)
 }
 
 /// The error and its causes on one line, without backtrace, and without the

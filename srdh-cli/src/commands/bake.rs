@@ -1,266 +1,24 @@
 //! `srdh bake`
 
+use super::bake_config::ConfigArgs;
 use super::SceneArg;
 use crate::output::outln;
 use anyhow::Context;
-use clap::ValueEnum as _;
 use srdh_build::atomic::remove_stale_temporaries;
-use srdh_build::bake::{bake_timed, bake_with_rays_timed, BakeConfig, Method};
+use srdh_build::auto::{self, AutoReport};
+use srdh_build::bake::{bake_timed, bake_with_rays_timed, Method};
 use srdh_build::blob::{check_fits, write_blob};
+use srdh_build::provenance::{self, Provenance};
 use srdh_build::rayfile::read_rays;
-use srdh_build::sah::SahConfig;
-use srdh_build::srdh::{
-    CostModel, Fallback, HitExponents, KernelAxes, KernelSet, LeafRule, LookAhead, SrdhConfig, TopKernels,
-    TwoLevelTops,
-};
-use srdh_build::wide::{WideOpening, WideOrder};
-use srdh_core::Kernel;
+use srdh_build::scene::{Camera, Light, Scene, SceneFile, ValueError};
+use srdh_build::tree::Bvh;
+use srdh_core::{Kernel, Triangle};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 /// Temporaries of the output unchanged for this long are left by killed
 /// bakes (a live write keeps changing its own), and removed.
 const STALE_TEMPORARY_AGE: Duration = Duration::from_secs(600);
-
-/// Which tree and kernels to bake.
-#[derive(Clone, Copy, Debug, clap::ValueEnum)]
-pub enum MethodArg {
-    /// Binned SAH tree, every node with one kernel (`--sah-kernel`, left-first by default).
-    Sah,
-    /// SAH tree, each node's kernel chosen from training rays.
-    Ordered,
-    /// SRDH tree and kernels from training rays (the paper's three stages).
-    Srdh,
-}
-
-/// One traversal kernel, for every node of an SAH tree.
-#[derive(Clone, Copy, Debug, clap::ValueEnum)]
-pub enum KernelArg {
-    /// The low child (on the split axis) first.
-    LeftFirst,
-    /// The high child first.
-    RightFirst,
-    /// The child nearer the ray's origin first.
-    FrontToBack,
-    /// The child farther from the ray's origin (nearer the light) first.
-    BackToFront,
-}
-
-impl From<KernelArg> for Kernel {
-    fn from(k: KernelArg) -> Kernel {
-        match k {
-            KernelArg::LeftFirst => Kernel::LeftFirst,
-            KernelArg::RightFirst => Kernel::RightFirst,
-            KernelArg::FrontToBack => Kernel::FrontToBack,
-            KernelArg::BackToFront => Kernel::BackToFront,
-        }
-    }
-}
-
-/// A kernel set.
-#[derive(Clone, Copy, Debug, clap::ValueEnum)]
-pub enum KernelsArg {
-    /// Left-first and right-first only.
-    Lr,
-    /// All four kernels (adds front-to-back and back-to-front).
-    All,
-}
-
-impl From<KernelsArg> for KernelSet {
-    fn from(k: KernelsArg) -> KernelSet {
-        match k {
-            KernelsArg::Lr => KernelSet::Lr,
-            KernelsArg::All => KernelSet::All,
-        }
-    }
-}
-
-/// Build parameters shared by `bake` and `bench`.
-#[derive(clap::Args, Clone)]
-pub struct BuildArgs {
-    /// SAH bins per axis.
-    #[arg(long, default_value_t = SahConfig::default().bins)]
-    pub bins: usize,
-    /// Most triangles per leaf.
-    #[arg(long, default_value_t = SahConfig::default().max_leaf_size)]
-    pub max_leaf: u32,
-    /// Pseudo-rays of SAH prior per node in the SRDH build.
-    #[arg(long, default_value_t = SrdhConfig::default().sah_weight, allow_negative_numbers = true)]
-    pub sah_weight: f64,
-    /// How the SRDH build prices a candidate child.
-    #[arg(long, value_enum, default_value_t = CostModelArg::Gated)]
-    pub cost_model: CostModelArg,
-    /// With the gated model, a ray that hits inside a candidate child of n
-    /// triangles pays n^P instead of n (0 < P <= 1; 1 is the paper's price).
-    /// Up to four, comma-separated: the build shapes a tree top for each and
-    /// keeps the one whose training rays cost least.
-    #[arg(
-        long,
-        value_name = "P[,P...]",
-        value_delimiter = ',',
-        num_args = 1,
-        // `HitExponents::DEFAULT`, spelled as it is typed (the test below
-        // holds the two together).
-        default_value = "0.9,1",
-        allow_negative_numbers = true
-    )]
-    pub hit_exponent: Vec<f64>,
-    /// Which axis the SRDH build's front-to-back and back-to-front kernels
-    /// read while it prices a node (the kernel choice afterwards may move
-    /// them to any axis either way).
-    #[arg(long, value_enum, default_value_t = KernelAxesArg::Split)]
-    pub kernel_axes: KernelAxesArg,
-    /// The SRDH build's leaf criterion.
-    #[arg(long, value_enum, default_value_t = LeafRuleArg::Sah)]
-    pub leaf_rule: LeafRuleArg,
-    /// At SRDH nodes of at most 64 triangles that a quarter of the training
-    /// rays visit, build out this many of the cheapest splits and keep the
-    /// one whose training rays cost least (1: the plain greedy choice).
-    #[arg(
-        long,
-        value_name = "K",
-        default_value_t = LookAhead::DEFAULT.candidates as u32,
-        value_parser = clap::value_parser!(u32).range(1..=64)
-    )]
-    pub look_ahead: u32,
-    /// In the SRDH tree tops `--two-level-tops` names, at the nodes of the
-    /// first LEVELS levels, price the eight cheapest candidate splits again
-    /// with each child at its own best split's price, and keep the cheapest
-    /// (0: the paper's one-level estimate everywhere).
-    #[arg(
-        long,
-        value_name = "LEVELS",
-        default_value_t = SrdhConfig::default().two_level_levels as u32,
-        value_parser = clap::value_parser!(u32).range(0..=64)
-    )]
-    pub two_level_estimate: u32,
-    /// Which SRDH tree tops the two-level estimate shapes.
-    #[arg(long, value_enum, default_value_t = TwoLevelTopsArg::BelowOne)]
-    pub two_level_tops: TwoLevelTopsArg,
-    /// Which kernel sets shape an SRDH tree with `--kernels all`.
-    #[arg(long, value_enum, default_value_t = TopKernelsArg::Same)]
-    pub top_kernels: TopKernelsArg,
-    /// What the SRDH stage keeps where its restructured tree costs the
-    /// training rays more than the SAH tree with kernels chosen from them.
-    #[arg(long, value_enum, default_value_t = FallbackArg::Ordered)]
-    pub fallback: FallbackArg,
-}
-
-/// What the SRDH stage keeps where its restructured tree costs the training
-/// rays more.
-#[derive(Clone, Copy, Debug, clap::ValueEnum)]
-pub enum FallbackArg {
-    /// The SAH tree with kernels chosen from the rays (as `--method
-    /// ordered` bakes it), made alongside, where the rays find it cheaper.
-    Ordered,
-    /// The restructured tree always, as the paper builds.
-    None,
-}
-
-/// Which kernel sets shape an SRDH tree with `--kernels all`.
-#[derive(Clone, Copy, Debug, clap::ValueEnum)]
-pub enum TopKernelsArg {
-    /// The four kernels it is built for.
-    Same,
-    /// A second tree shaped with `lr` (its kernels then re-chosen from all
-    /// four); the training rays keep the cheaper. Twice the SRDH stage's work.
-    Both,
-}
-
-/// Which SRDH tree tops the two-level estimate shapes.
-#[derive(Clone, Copy, Debug, clap::ValueEnum)]
-pub enum TwoLevelTopsArg {
-    /// The tops of hit exponents below 1 (the paper's exponent-1 top keeps
-    /// the paper's estimate, so its build is always a candidate).
-    BelowOne,
-    /// Every top.
-    All,
-    /// Every top twice, with and without: twice the tops to shape.
-    Both,
-}
-
-/// Which axis the SRDH build's direction kernels read.
-#[derive(Clone, Copy, Debug, clap::ValueEnum)]
-pub enum KernelAxesArg {
-    /// The split axis, as the paper does.
-    Split,
-    /// Any axis, per candidate split the cheapest for the node's rays.
-    Any,
-    /// Each top shaped both ways; the training rays keep the cheaper. Twice
-    /// the tree tops' work where the rays head several ways.
-    Both,
-}
-
-/// The SRDH build's leaf criterion.
-#[derive(Clone, Copy, Debug, clap::ValueEnum)]
-pub enum LeafRuleArg {
-    /// A leaf when its price for the node's rays is no more than the best split's.
-    Rays,
-    /// A leaf when the SAH says so.
-    Sah,
-}
-
-/// The SRDH build's child cost estimate.
-#[derive(Clone, Copy, Debug, clap::ValueEnum)]
-pub enum CostModelArg {
-    /// A visiting ray pays a box test, and |X| only when it crosses the child's box.
-    Gated,
-    /// The paper's formula verbatim: every visiting ray charges |X|.
-    Literal,
-}
-
-impl BuildArgs {
-    pub fn srdh_config(&self, kernels: KernelSet) -> anyhow::Result<SrdhConfig> {
-        let hit_exponents = HitExponents::new(&self.hit_exponent).with_context(|| {
-            format!(
-                "--hit-exponent takes 1 to {} exponents, not {}",
-                HitExponents::MAX,
-                self.hit_exponent.len()
-            )
-        })?;
-        Ok(SrdhConfig {
-            sah: SahConfig {
-                bins: self.bins,
-                max_leaf_size: self.max_leaf,
-                ..SahConfig::default()
-            },
-            kernels,
-            sah_weight: self.sah_weight,
-            hit_exponents,
-            kernel_axes: match self.kernel_axes {
-                KernelAxesArg::Split => KernelAxes::Split,
-                KernelAxesArg::Any => KernelAxes::Any,
-                KernelAxesArg::Both => KernelAxes::Both,
-            },
-            cost_model: match self.cost_model {
-                CostModelArg::Gated => CostModel::Gated,
-                CostModelArg::Literal => CostModel::Literal,
-            },
-            leaf_rule: match self.leaf_rule {
-                LeafRuleArg::Rays => LeafRule::Rays,
-                LeafRuleArg::Sah => LeafRule::Sah,
-            },
-            look_ahead: LookAhead {
-                candidates: self.look_ahead as usize,
-                ..LookAhead::DEFAULT
-            },
-            top_kernels: match self.top_kernels {
-                TopKernelsArg::Same => TopKernels::Same,
-                TopKernelsArg::Both => TopKernels::Both,
-            },
-            fallback: match self.fallback {
-                FallbackArg::Ordered => Fallback::Ordered,
-                FallbackArg::None => Fallback::None,
-            },
-            two_level_levels: self.two_level_estimate as usize,
-            two_level_tops: match self.two_level_tops {
-                TwoLevelTopsArg::BelowOne => TwoLevelTops::BelowOne,
-                TwoLevelTopsArg::All => TwoLevelTops::All,
-                TwoLevelTopsArg::Both => TwoLevelTops::Both,
-            },
-        })
-    }
-}
 
 /// Bake a scene into a blob (the long help is on `Command::Bake`).
 #[derive(clap::Args)]
@@ -272,58 +30,44 @@ pub struct Args {
     /// written into; never one of the inputs.
     #[arg(short, long)]
     output: PathBuf,
-    /// What to bake.
-    #[arg(long, value_enum, default_value_t = MethodArg::Srdh)]
-    method: MethodArg,
-    /// Resolution N of the N×N training pre-render (ordered, srdh).
-    #[arg(long, default_value_t = BakeConfig::default().train_res, value_parser = super::resolution())]
-    train_res: u32,
-    /// Train on these rays instead of a pre-render (ordered, srdh): one or
+    /// Train on these rays instead of a pre-render (ordered, srdh, auto): one or
     /// more `*.rays` files, e.g. a renderer's own representative shadow
     /// rays, or the pre-renders of several views (`srdh rays` of each); the
     /// bake trains on their union, in the order given.
     #[arg(long, value_name = "RAYS", num_args = 1.., conflicts_with = "train_res")]
     train_rays: Vec<PathBuf>,
-    /// Kernels to choose from (ordered, srdh).
-    #[arg(long, value_enum, default_value_t = KernelsArg::All)]
-    kernels: KernelsArg,
-    /// The kernel of every node (sah only): the fixed order `srdh bench`
-    /// found fastest for a scene (its `sah-*` rows), e.g. back-to-front.
-    #[arg(long, value_enum)]
-    sah_kernel: Option<KernelArg>,
-    /// Where each wide node's child orders come from (ordered, srdh):
-    /// `kernels`, the orders the binary tree's kernels give (the wide
-    /// traversal then tests the binary one's triangles in its order), or
-    /// `rays`, per wide node and direction octant the order of its four
-    /// children that costs the training rays least.
-    #[arg(long, value_enum, default_value_t = WideOrderArg::Kernels)]
-    wide_order: WideOrderArg,
-    /// Which binary nodes each wide node merges (ordered, srdh): `rays`,
-    /// the children the training rays visit most, so their frequent paths
-    /// take the fewest wide steps, or `area`, those of largest surface
-    /// area (what a `--method sah` bake does).
-    #[arg(long, value_enum, default_value_t = WideOpeningArg::Rays)]
-    wide_opening: WideOpeningArg,
+    /// The camera of the training pre-render (ordered, srdh), in place of
+    /// the scene's: `EX,EY,EZ,TX,TY,TZ`, eye and target, optionally
+    /// followed by `UX,UY,UZ`, the up hint (default +y); the field of view
+    /// is 60°. Without it a bare mesh is seen from its default view: at the
+    /// centre of its bounding box from in front (+z) and above, r·(0, 1, 2)
+    /// away where r is half the box's diagonal, so the whole mesh is in
+    /// view (an interior is then seen from outside: give it a camera).
+    #[arg(
+        long,
+        value_name = "EYE,TARGET[,UP]",
+        value_parser = parse_camera,
+        allow_hyphen_values = true,
+        conflicts_with = "train_rays"
+    )]
+    camera: Option<Camera>,
+    /// A light of the training pre-render (ordered, srdh), in place of the
+    /// scene's; repeat for several. `X,Y,Z` is a point light,
+    /// `CX,CY,CZ,UX,UY,UZ,VX,VY,VZ` a quad light: a corner and two edges.
+    #[arg(
+        long = "light",
+        value_name = "X,Y,Z",
+        value_parser = parse_light,
+        allow_hyphen_values = true,
+        conflicts_with = "train_rays"
+    )]
+    lights: Vec<Light>,
     /// Also print what the SRDH build weighed: each tree top it shaped and
     /// kernel set it shaped with, and their training costs.
     #[arg(short, long)]
     verbose: bool,
     #[command(flatten)]
-    build: BuildArgs,
-}
-
-/// `--wide-opening`.
-#[derive(Clone, Copy, clap::ValueEnum)]
-enum WideOpeningArg {
-    Area,
-    Rays,
-}
-
-/// `--wide-order`.
-#[derive(Clone, Copy, clap::ValueEnum)]
-enum WideOrderArg {
-    Kernels,
-    Rays,
+    config: ConfigArgs,
 }
 
 /// Which child a kernel visits first, in words.
@@ -346,68 +90,70 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         &args.output,
         &inputs.iter().map(PathBuf::as_path).collect::<Vec<_>>(),
     )?;
-    if args.sah_kernel.is_some() && !matches!(args.method, MethodArg::Sah) {
+    let given_rays = !args.train_rays.is_empty();
+    let config = args.config.config(given_rays)?;
+    if config.method == Method::Sah && (args.camera.is_some() || !args.lights.is_empty()) {
         anyhow::bail!(
-            "--sah-kernel sets the kernel of a --method sah tree; --method {} chooses each node's kernel from the training rays",
-            args.method.to_possible_value().map_or_else(String::new, |v| v.get_name().to_owned())
+            "--camera and --light set the training pre-render of a trained bake; --method sah renders no rays"
         );
     }
-    if !args.train_rays.is_empty() && matches!(args.method, MethodArg::Sah) {
-        anyhow::bail!("--train-rays trains --method ordered or srdh; --method sah reads no rays");
-    }
     let start = Instant::now();
-    let scene = args.scene.load()?;
+    let file = args.scene.load_file()?;
     let train_rays = union_of(&args.train_rays)?;
     let load_s = start.elapsed().as_secs_f64();
-    if train_rays.is_none() && !matches!(args.method, MethodArg::Sah) {
-        super::check_render("--train-res", args.train_res, scene.lights.len())?;
-    }
-    let mut srdh = args.build.srdh_config(args.kernels.into())?;
-    if let Some(kernel) = args.sah_kernel {
-        srdh.sah.kernel = kernel.into();
-    }
-    let config = BakeConfig {
-        method: match args.method {
-            MethodArg::Sah => Method::Sah,
-            MethodArg::Ordered => Method::Ordered,
-            MethodArg::Srdh => Method::Srdh,
-        },
-        train_res: args.train_res,
-        kernels: args.kernels.into(),
-        srdh,
-        wide_opening: match args.wide_opening {
-            WideOpeningArg::Area => WideOpening::Area,
-            WideOpeningArg::Rays => WideOpening::Rays,
-        },
-        wide_order: match args.wide_order {
-            WideOrderArg::Kernels => WideOrder::Kernels,
-            WideOrderArg::Rays => WideOrder::Rays,
-        },
-        ..BakeConfig::default()
+    let file_renders = file.camera.is_some() && !file.lights.is_empty();
+    let default_view = args.camera.is_none() && file.camera.is_none();
+    let renders = train_rays.is_none() && config.method != Method::Sah;
+    let input = if renders {
+        let scene = pre_render_scene(file, args)?;
+        // Auto renders its validation pre-render too.
+        let largest = match config.method {
+            Method::Auto => config.train_res.max(auto::VALIDATION_RES + 1),
+            _ => config.train_res,
+        };
+        super::check_render("--train-res", largest, scene.lights.len())?;
+        BakeInput::Render(scene)
+    } else {
+        BakeInput::Given(file.triangles)
     };
     // Fail now rather than after the build if even the smallest tree with
     // such leaves (⌈n / max_leaf⌉ of them) cannot fit the format.
-    let triangles = scene.triangles.len();
-    let leaves = triangles.div_ceil(args.build.max_leaf.max(1) as usize);
+    let max_leaf = config.srdh.sah.max_leaf_size;
+    let triangles = input.triangles().len();
+    let leaves = triangles.div_ceil(max_leaf.max(1) as usize);
     let wide = srdh_build::wide::fewest_wide_nodes(leaves);
-    check_fits(wide, (2 * leaves).saturating_sub(1), triangles).with_context(|| {
+    let counts = srdh_core::blob::PayloadCounts {
+        wide,
+        nodes: (2 * leaves).saturating_sub(1),
+        triangles,
+        ids: triangles,
+        provenance: 0,
+    };
+    check_fits(counts).with_context(|| {
         format!(
-            "{}: {triangles} triangles are too many for one blob with leaves of at most {} triangles",
+            "{}: {triangles} triangles are too many for one blob with leaves of at most {max_leaf} triangles",
             args.scene.describe(),
-            args.build.max_leaf
         )
     })?;
     for stale in remove_stale_temporaries(&args.output, STALE_TEMPORARY_AGE).unwrap_or_default() {
         outln!("removed {}, left by an interrupted write", stale.display());
     }
     let start = Instant::now();
-    let (bvh, times) = match &train_rays {
-        Some(rays) => bake_with_rays_timed(&scene.triangles, rays, &config),
-        None => bake_timed(&scene, &config),
+    let (mut bvh, times) = match (&input, &train_rays) {
+        (BakeInput::Render(scene), _) => bake_timed(scene, &config),
+        // `--method sah` reads no rays.
+        (BakeInput::Given(triangles), rays) => {
+            bake_with_rays_timed(triangles, rays.as_deref().unwrap_or_default(), &config)
+        }
     }
     .context("bake failed")?;
     let bake_s = start.elapsed().as_secs_f64();
-    drop(scene);
+    let default_camera = match &input {
+        BakeInput::Render(scene) if default_view => Some(scene.camera),
+        _ => None,
+    };
+    drop(input);
+    record_options(&mut bvh, args);
     let start = Instant::now();
     write_blob(&args.output, &bvh)?;
     let write_s = start.elapsed().as_secs_f64();
@@ -415,20 +161,27 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         .with_context(|| format!("cannot read {} back", args.output.display()))?
         .len();
     let inner = bvh.nodes().iter().filter(|n| !n.is_leaf()).count();
-    let kernel = config.srdh.sah.kernel;
-    let what = match config.method {
+    // What the blob holds: auto's choice is baked as its explicit method is.
+    let kept = times.auto.as_ref().map(|report| report.kept().candidate);
+    let baked = kept.map_or(config, |candidate| candidate.as_bake(&config));
+    let trained = baked.method != Method::Sah;
+    let what = match baked.method {
         Method::Sah => format!(
             "an SAH tree, every node visiting its {} child first",
-            first_child(kernel)
+            first_child(baked.srdh.sah.kernel)
         ),
         Method::Ordered => format!(
             "the SAH tree, each node's child order chosen from {} training shadow rays",
             times.train_rays
         ),
-        Method::Srdh => format!(
+        Method::Srdh | Method::Auto => format!(
             "an SRDH tree: its shape and child orders fitted to {} training shadow rays",
             times.train_rays
         ),
+    };
+    let what = match kept {
+        Some(candidate) => format!("auto chose {}, {what}", candidate.name()),
+        None => what,
     };
     outln!(
         "baked {} into {} ({}): {what}",
@@ -443,11 +196,26 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         bvh.nodes().len() - inner,
         bvh.depth()
     );
-    if config.method != Method::Sah {
-        let source = if args.train_rays.is_empty() {
-            format!("training rays from a {0}×{0} pre-render", args.train_res)
-        } else {
-            format!("training rays from {}", list_paths(&args.train_rays))
+    if let Some(report) = &times.auto {
+        print_auto(report)?;
+    }
+    if trained {
+        let source = match (&times.auto, given_rays) {
+            (_, true) => format!("training rays from {}", list_paths(&args.train_rays)),
+            (Some(report), false) => {
+                let res = report.levels[report.kept_level]
+                    .train_res
+                    .unwrap_or(config.train_res);
+                format!(
+                    "training rays from the {res}×{res} pre-render{}",
+                    camera_note(default_camera)
+                )
+            }
+            (None, false) => format!(
+                "training rays from the {0}×{0} pre-render{1}",
+                config.train_res,
+                camera_note(default_camera)
+            ),
         };
         outln!(
             "  {source}: {} rays, {} of them blocked by a triangle",
@@ -474,16 +242,16 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         times.sah_s
     );
     if config.method != Method::Sah {
-        if args.train_rays.is_empty() {
+        if !given_rays {
             took.push_str(&format!(", training render {:.2} s", times.train_rays_s));
         }
         took.push_str(&format!(
             ", all-hits trace {:.2} s, {} {:.2} s",
             times.all_hits_s,
-            if config.method == Method::Ordered {
-                "kernel choice"
-            } else {
-                "SRDH build"
+            match config.method {
+                Method::Ordered => "kernel choice",
+                Method::Auto => "the candidates' builds and pricing",
+                _ => "SRDH build",
             },
             times.final_s
         ));
@@ -510,7 +278,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             }
         }
     }
-    match args.scene.path() {
+    match args.scene.path().filter(|_| file_renders) {
         Some(scene) => outln!(
             "next: srdh info {0}, or see its cost per pixel: srdh render {1} {0} -o {2}.png",
             args.output.display(),
@@ -524,7 +292,13 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             args.output.display()
         ),
     }
-    if !args.train_rays.is_empty() && times.train_rays_occluded == 0 {
+    // Auto may keep the SAH tree for such rays: its training set counts too.
+    let blocked = times
+        .auto
+        .iter()
+        .flat_map(|report| report.levels.iter().map(|l| l.train_rays_occluded))
+        .fold(times.train_rays_occluded, usize::max);
+    if given_rays && blocked == 0 {
         eprintln!(
             "srdh: warning: no ray of {} hits a triangle of {}, so none tells the build where the occluders are (rays of another scene?)",
             list_paths(&args.train_rays),
@@ -532,6 +306,215 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         );
     }
     Ok(())
+}
+
+/// Add to the blob's provenance what only the command line knows: the
+/// preset and the options given over it, and the training rays' files.
+fn record_options(bvh: &mut Bvh, args: &Args) {
+    let given_rays = !args.train_rays.is_empty();
+    let mut record = Provenance::parse(bvh.provenance());
+    if given_rays {
+        if let Some(training) = record.get(provenance::TRAINING).map(str::to_owned) {
+            // File names only: a blob should not carry the baking machine's paths.
+            let names: Vec<PathBuf> = args
+                .train_rays
+                .iter()
+                .map(|p| p.file_name().map_or_else(|| p.clone(), PathBuf::from))
+                .collect();
+            record.set(
+                provenance::TRAINING,
+                format!("{training} (in {})", list_paths(&names)),
+            );
+        }
+    }
+    record.push(provenance::PRESET, args.config.preset_line(given_rays));
+    bvh.set_provenance(record.to_text());
+}
+
+/// Auto's candidates per training set, their cost on the validation rays,
+/// and why the kept one.
+fn print_auto(report: &AutoReport) -> anyhow::Result<()> {
+    let validation = match report.validation {
+        auto::Validation::PreRender { res, seed } => {
+            format!("the {res}×{res} pre-render (seed {seed}), sharing no pixel with a training one")
+        }
+        auto::Validation::Given => "given".to_owned(),
+        auto::Validation::Split => "split off the given rays".to_owned(),
+    };
+    outln!(
+        "  auto: box + triangle tests per validation ray ({} rays, {validation}); a richer candidate must save more than {:.2}:",
+        report.validation_rays,
+        report.margin_per_ray
+    );
+    let mut header = format!("    {:<10} {:>8}", "training", "rays");
+    for c in &report.levels[0].candidates {
+        header.push_str(&format!(" {:>9}", c.candidate.name()));
+    }
+    outln!("{header}  kept");
+    for (i, level) in report.levels.iter().enumerate() {
+        let from = level
+            .train_res
+            .map_or_else(|| "given".to_owned(), |r| format!("{r}×{r}"));
+        let mut line = format!("    {from:<10} {:>8}", level.train_rays);
+        for c in &level.candidates {
+            line.push_str(&format!(" {:>9.2}", c.cost_per_ray));
+        }
+        let mark = if i == report.kept_level { "  <- kept" } else { "" };
+        outln!("{line}  {}{mark}", level.kept().candidate.name());
+    }
+    outln!("  why: {}", report.model_reason());
+    if let Some(reason) = report.resolution_reason() {
+        outln!("  why {reason}");
+    }
+    Ok(())
+}
+
+/// What a bake builds from: the scene its pre-render renders, or triangles
+/// alone (given training rays, or `--method sah`).
+enum BakeInput {
+    Render(Scene),
+    Given(Vec<Triangle>),
+}
+
+impl BakeInput {
+    fn triangles(&self) -> &[Triangle] {
+        match self {
+            BakeInput::Render(scene) => &scene.triangles,
+            BakeInput::Given(triangles) => triangles,
+        }
+    }
+}
+
+/// Why a bake cannot render its training rays.
+#[derive(Debug, thiserror::Error)]
+pub enum PreRenderError {
+    /// Neither the scene nor `--camera` gives a camera.
+    #[error(
+        "{scene} gives no camera to render training rays from: give --camera EYE,TARGET{}, or --train-rays FILE to train on given rays",
+        if *.no_lights { " and --light X,Y,Z" } else { "" }
+    )]
+    Camera {
+        /// The scene, for the message.
+        scene: String,
+        /// Whether it gives no lights either.
+        no_lights: bool,
+    },
+    /// Neither the scene nor `--light` gives a light.
+    #[error(
+        "{scene} gives no lights to render training shadow rays to: give --light X,Y,Z, or --train-rays FILE to train on given rays"
+    )]
+    Lights {
+        /// The scene, for the message.
+        scene: String,
+    },
+    /// The default view of a bare mesh does not exist.
+    #[error("{scene}: no default view of the mesh (give --camera): {source}")]
+    DefaultView {
+        /// The scene, for the message.
+        scene: String,
+        /// Why.
+        source: ValueError,
+    },
+}
+
+/// The scene the training pre-render renders: the file's triangles, seen by
+/// `--camera` or the file's camera (a bare mesh's default view), lit by
+/// `--light` or the file's lights.
+fn pre_render_scene(file: SceneFile, args: &Args) -> Result<Scene, PreRenderError> {
+    let scene = args.scene.describe();
+    let lights = if args.lights.is_empty() {
+        file.lights
+    } else {
+        args.lights.clone()
+    };
+    let camera = match (args.camera, file.camera) {
+        (Some(camera), _) | (None, Some(camera)) => camera,
+        (None, None) if args.scene.is_bare_mesh() => {
+            Camera::framing(&file.triangles).map_err(|source| PreRenderError::DefaultView {
+                scene: scene.clone(),
+                source,
+            })?
+        }
+        (None, None) => {
+            return Err(PreRenderError::Camera {
+                scene,
+                no_lights: lights.is_empty(),
+            })
+        }
+    };
+    if lights.is_empty() {
+        return Err(PreRenderError::Lights { scene });
+    }
+    Ok(Scene {
+        triangles: file.triangles,
+        camera,
+        lights,
+    })
+}
+
+/// The numbers of a comma-separated list.
+fn numbers(text: &str) -> Result<Vec<f64>, String> {
+    text.split(',')
+        .map(|n| {
+            n.trim()
+                .parse::<f64>()
+                .map_err(|_| format!("{:?} is not a number", n.trim()))
+        })
+        .collect()
+}
+
+/// `--camera EX,EY,EZ,TX,TY,TZ[,UX,UY,UZ]`.
+fn parse_camera(text: &str) -> Result<Camera, String> {
+    let n = numbers(text)?;
+    let up = match n.len() {
+        6 => Camera::DEFAULT_UP,
+        9 => [n[6], n[7], n[8]],
+        count => {
+            return Err(format!(
+                "{count} numbers: a camera is EX,EY,EZ,TX,TY,TZ (eye and target), optionally followed by UX,UY,UZ (the up hint)"
+            ))
+        }
+    };
+    Camera::new(
+        [n[0], n[1], n[2]],
+        [n[3], n[4], n[5]],
+        up,
+        Camera::DEFAULT_FOV_Y_DEG,
+    )
+    .map_err(|e| {
+        if e.field == "up" && n.len() == 6 {
+            "the view is vertical, along the default up hint +y: add UX,UY,UZ, another up hint".to_owned()
+        } else {
+            e.to_string()
+        }
+    })
+}
+
+/// `--light X,Y,Z` or `--light CX,CY,CZ,UX,UY,UZ,VX,VY,VZ`.
+fn parse_light(text: &str) -> Result<Light, String> {
+    let n = numbers(text)?;
+    match n.len() {
+        3 => Light::point([n[0], n[1], n[2]]),
+        9 => Light::quad([n[0], n[1], n[2]], [n[3], n[4], n[5]], [n[6], n[7], n[8]]),
+        count => {
+            return Err(format!(
+                "{count} numbers: a point light is X,Y,Z, a quad light CX,CY,CZ,UX,UY,UZ,VX,VY,VZ (a corner and two edges)"
+            ))
+        }
+    }
+    .map_err(|e| e.to_string())
+}
+
+/// `(x, y, z)`, for messages.
+fn point(p: [f64; 3]) -> String {
+    format!("({:.4}, {:.4}, {:.4})", p[0], p[1], p[2])
+}
+
+/// ` (camera at … looking at …)` for a bare mesh's default view, else empty.
+fn camera_note(camera: Option<Camera>) -> String {
+    camera.map_or_else(String::new, |c| {
+        format!(" (camera at {} looking at {})", point(c.eye), point(c.target))
+    })
 }
 
 /// The rays of every file of `paths`, one after another: the union a bake
@@ -571,25 +554,4 @@ fn per_training_ray<N: std::fmt::Display>(costs: impl Iterator<Item = (N, f64)>,
         .map(|(name, cost)| format!("{name} {:.2}", cost * per_ray))
         .collect();
     listed.join(", ")
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use clap::Parser;
-
-    #[derive(Parser)]
-    struct OnlyBuildArgs {
-        #[command(flatten)]
-        build: BuildArgs,
-    }
-
-    #[test]
-    fn build_flags_default_to_the_library_defaults() {
-        let parsed = OnlyBuildArgs::try_parse_from(["srdh"]).unwrap();
-        assert_eq!(
-            parsed.build.srdh_config(KernelSet::All).unwrap(),
-            SrdhConfig::default()
-        );
-    }
 }

@@ -2,7 +2,7 @@
 
 use crate::output::outln;
 use indicatif::{ProgressBar, ProgressStyle};
-use srdh_build::bench::{run_bench, BenchConfig, BenchReport, Progress};
+use srdh_eval::bench::{run_bench, BenchConfig, BenchReport, Progress};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 

@@ -4,28 +4,30 @@
 
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
-use srdh_build::bench::BenchReport;
-use srdh_build::moves::MovesReport;
-use srdh_build::stability::StabilityReport;
+use srdh_eval::bench::BenchReport;
+use srdh_eval::moves::MovesReport;
+use srdh_eval::predict::{Fit, PredictionReport, PREDICT_METHODS};
+use srdh_eval::stability::StabilityReport;
 use std::path::Path;
 
 /// A chart of `f64` against `f64`, drawn into an SVG string.
 type SvgChart<'a, 'b> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
 /// One method's line through `points`, each point marked by a circle of
-/// `radius`, with its legend entry.
+/// `radius`, with its legend entry (none for a line another one names).
 fn draw_method(
     chart: &mut SvgChart<'_, '_>,
     points: &[(f64, f64)],
     color: RGBColor,
     radius: i32,
-    label: String,
+    label: Option<String>,
 ) -> anyhow::Result<()> {
     let style = color.stroke_width(2);
-    chart
-        .draw_series(LineSeries::new(points.iter().copied(), style))?
-        .label(label)
-        .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], style));
+    let line = chart.draw_series(LineSeries::new(points.iter().copied(), style))?;
+    if let Some(label) = label {
+        line.label(label)
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], style));
+    }
     chart.draw_series(points.iter().map(|&p| Circle::new(p, radius, color.filled())))?;
     Ok(())
 }
@@ -185,7 +187,7 @@ pub fn write_stability_chart(report: &StabilityReport, path: &Path) -> anyhow::R
                 "{}: mean {:+.1}%, spread {:.1} points",
                 m.name, m.mean_vs_best_percent, m.spread_points
             );
-            draw_method(&mut chart, &points, *color, 4, label)?;
+            draw_method(&mut chart, &points, *color, 4, Some(label))?;
         }
         draw_legend(&mut chart)?;
         root.present()?;
@@ -251,16 +253,128 @@ pub fn write_moves_chart(report: &MovesReport, path: &Path) -> anyhow::Result<()
                 .label(format!("{y:.2}"))
                 .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], style));
         }
-        let colors = [BLACK, BLUE, RED, RGBColor(230, 140, 0), RGBColor(0, 150, 60)];
-        for (k, (name, color)) in srdh_build::moves::METHODS.iter().zip(colors).enumerate() {
+        // One colour per method: the array's length is checked against METHODS'.
+        let colors: [RGBColor; srdh_eval::moves::METHODS.len()] = [
+            BLACK,
+            BLUE,
+            RED,
+            RGBColor(230, 140, 0),
+            RGBColor(0, 150, 60),
+            RGBColor(150, 60, 200),
+            RGBColor(0, 160, 190),
+        ];
+        for (k, (name, color)) in srdh_eval::moves::METHODS.iter().zip(colors).enumerate() {
             let points: Vec<(f64, f64)> = report
                 .cases
                 .iter()
                 .enumerate()
                 .filter_map(|(i, c)| c.methods.get(k).map(|m| (i as f64, m.ratio)))
                 .collect();
-            draw_method(&mut chart, &points, color, 3, (*name).to_owned())?;
+            draw_method(&mut chart, &points, color, 3, Some((*name).to_owned()))?;
         }
+        draw_legend(&mut chart)?;
+        root.present()?;
+    }
+    super::write_text(path, &svg)
+}
+
+/// `srdh stability --predict --chart`: each bake's cost on its test rays
+/// (y) against its cost on its training rays (x), both logarithmic, with
+/// the line measured = predicted. One colour per method; per scene and
+/// method a line through the unchanged setup's points in training order
+/// (smallest set first), and each moved setup's point as a ring; each
+/// scene named at its srdh line's end.
+pub fn write_prediction_chart(report: &PredictionReport, path: &Path) -> anyhow::Result<()> {
+    // Logarithms on linear axes, labelled in tests per ray, as the stability
+    // chart does.
+    let log = |v: f64| v.max(1e-9).log2();
+    let values = report
+        .scenes
+        .iter()
+        .flat_map(|s| &s.points)
+        .flat_map(|p| [log(p.predicted), log(p.measured)]);
+    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+        (lo.min(v), hi.max(v))
+    });
+    let (lo, hi) = if lo <= hi { (lo, hi) } else { (0.0, 1.0) };
+    let pad = ((hi - lo) * 0.05).max(0.1);
+    // Headroom above for the legend.
+    let (lo, hi, top) = (lo - pad, hi + pad, hi + pad + 0.35 * (hi - lo + 2.0 * pad));
+    let fit_text = |fit: &Fit| {
+        let r2 = fit
+            .r_squared
+            .map_or_else(|| "-".to_owned(), |v| format!("{v:.3}"));
+        let worst = fit.worst.as_ref().map_or(0.0, |w| w.ratio);
+        format!("R² {r2}, worst measured/predicted {worst:.2}")
+    };
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (1000, 800)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let names: Vec<&str> = report.scenes.iter().map(|s| s.scene.as_str()).collect();
+        // Each scene is named on the chart; the caption lists few.
+        let scenes = match names.join(", ") {
+            listed if listed.chars().count() <= 40 => listed,
+            _ => format!("{} scenes", names.len()),
+        };
+        let caption = format!(
+            "Measured against predicted cost, {scenes}: {}",
+            fit_text(&report.fit)
+        );
+        let mut chart = ChartBuilder::on(&root)
+            .caption(caption, ("sans-serif", 16))
+            .margin(16)
+            .x_label_area_size(44)
+            .y_label_area_size(64)
+            .build_cartesian_2d(lo..hi, lo..top)?;
+        chart
+            .configure_mesh()
+            .light_line_style(WHITE)
+            .x_desc("predicted: box + triangle tests per training ray (logarithmic)")
+            .y_desc("measured: tests per test ray (logarithmic)")
+            .x_label_formatter(&|x| format!("{:.1}", x.exp2()))
+            .y_label_formatter(&|y| format!("{:.1}", y.exp2()))
+            .draw()?;
+        let diagonal = BLACK.mix(0.5).stroke_width(1);
+        chart
+            .draw_series(LineSeries::new([(lo, lo), (hi, hi)], diagonal))?
+            .label("measured = predicted")
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], diagonal));
+        let colors: [RGBColor; PREDICT_METHODS.len()] = [BLACK, BLUE, RED, RGBColor(150, 60, 200)];
+        for (k, (name, color)) in PREDICT_METHODS.iter().zip(colors).enumerate() {
+            for (i, s) in report.scenes.iter().enumerate() {
+                let of_method = || s.points.iter().filter(|p| p.method == *name);
+                let unchanged: Vec<(f64, f64)> = of_method()
+                    .filter(|p| p.setup == "unchanged")
+                    .map(|p| (log(p.predicted), log(p.measured)))
+                    .collect();
+                let label = (i == 0).then(|| {
+                    let fit = report
+                        .methods
+                        .get(k)
+                        .map(|m| fit_text(&m.fit))
+                        .unwrap_or_default();
+                    format!("{name}: {fit}")
+                });
+                draw_method(&mut chart, &unchanged, color, 3, label)?;
+                chart.draw_series(
+                    of_method()
+                        .filter(|p| p.setup != "unchanged")
+                        .map(|p| Circle::new((log(p.predicted), log(p.measured)), 2, color.mix(0.5))),
+                )?;
+                if *name == "srdh" {
+                    if let Some(&end) = unchanged.last() {
+                        chart
+                            .draw_series([EmptyElement::at(end)
+                                + Text::new(s.scene.clone(), (6, -14), ("sans-serif", 13))])?;
+                    }
+                }
+            }
+        }
+        chart
+            .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())?
+            .label("line: the unchanged setup over the training sizes, the scene named at srdh's largest; ring: a moved setup")
+            .legend(|(x, y)| Circle::new((x + 10, y), 2, BLACK.mix(0.5)));
         draw_legend(&mut chart)?;
         root.present()?;
     }

@@ -40,9 +40,9 @@ mod with_embree {
     use crate::output::outln;
     use anyhow::Context;
     use serde::Serialize;
-    use srdh_build::eval::{time_interleaved, time_pass, PassTimes};
     use srdh_build::rayfile::parse_rays;
-    use srdh_core::{occluded, BvhView, Ray, Triangle};
+    use srdh_core::{occluded, BvhView, MappedBvh, Ray, Triangle};
+    use srdh_eval::eval::{time_interleaved, time_pass, PassTimes};
     use std::path::Path;
     use std::time::Instant;
 
@@ -107,16 +107,9 @@ mod with_embree {
         };
         let maps = blob_paths
             .iter()
-            .map(|p| crate::commands::map_file(p))
-            .collect::<anyhow::Result<Vec<_>>>()?;
-        let views = maps
-            .iter()
-            .zip(blob_paths)
-            .map(|(map, path)| {
-                BvhView::from_bytes(map)
-                    .with_context(|| format!("{} is not a valid srdh blob", path.display()))
-            })
-            .collect::<anyhow::Result<Vec<_>>>()?;
+            .map(MappedBvh::open)
+            .collect::<Result<Vec<_>, _>>()?;
+        let views: Vec<_> = maps.iter().map(MappedBvh::view).collect();
         same_triangles(&views, blob_paths)?;
         let rays_map = crate::commands::map_file(rays_path)?;
         let rays = parse_rays(&rays_map)

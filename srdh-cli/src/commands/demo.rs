@@ -6,11 +6,11 @@ use crate::output::outln;
 use anyhow::Context;
 use srdh_build::atomic::write_atomic;
 use srdh_build::bake::Method;
-use srdh_build::bench::{run_bench, BenchConfig};
-use srdh_build::compare::{compare, method_name, CompareConfig, Comparison, METHODS};
-use srdh_build::demo::{demo_scene, demo_scene_toml, write_obj};
-use srdh_build::render::Render;
 use srdh_build::scene::Scene;
+use srdh_eval::bench::{run_bench, BenchConfig};
+use srdh_eval::compare::{compare, CompareConfig, Comparison, METHODS};
+use srdh_eval::demo::{demo_scene, demo_scene_toml, write_obj};
+use srdh_eval::render::Render;
 use std::path::{Path, PathBuf};
 
 /// Bake the embedded demo scene (a furnished bedroom lit by lamps inside
@@ -146,14 +146,15 @@ fn print_summary(scene: &Scene, c: &Comparison, args: &Args, picture: &Path) -> 
             format!("{:+.1}%", 100.0 * (cost.cost_per_ray() / base - 1.0))
         };
         let note = match row.method {
-            Method::Srdh if row.kept_sah_tree => "  <- srdh bake's default (kept the SAH tree: cheaper here)",
-            Method::Srdh => "  <- what srdh bake makes by default",
+            Method::Srdh if row.kept_sah_tree => "  <- --method srdh (kept the SAH tree: cheaper here)",
+            Method::Srdh => "  <- --method srdh; srdh bake's default, auto, weighs it with the others",
             Method::Sah => "  (--method sah)",
             Method::Ordered => "  (--method ordered)",
+            Method::Auto => "  (--method auto)",
         };
         outln!(
             "  {:<9} {:>13.2} {:>8} {:>8} {:>7.2} {:>9}{note}",
-            method_name(row.method),
+            row.method.name(),
             cost.cost_per_ray(),
             change,
             row.mrays_per_s.map_or("-".to_owned(), |m| format!("{m:.2}")),

@@ -1,8 +1,7 @@
 //! `srdh info`
 
 use crate::output::outln;
-use anyhow::Context;
-use srdh_core::{BvhView, Kernel};
+use srdh_core::{Kernel, MappedBvh};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
@@ -14,9 +13,8 @@ pub struct Args {
 }
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
-    let map = super::map_file(&args.blob)?;
-    let bvh = BvhView::from_bytes(&map)
-        .with_context(|| format!("{} is not a valid srdh blob", args.blob.display()))?;
+    let mapped = MappedBvh::open(&args.blob)?;
+    let (bvh, map) = (mapped.view(), mapped.as_bytes());
     let nodes = bvh.nodes();
     let leaves: Vec<u32> = nodes
         .iter()
@@ -110,17 +108,33 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             orders.join(", ")
         }
     );
-    // The blob does not record its method yet; one order everywhere is what
-    // `--method sah` bakes, and the trained methods choose per node.
-    let used = kernels.iter().filter(|&&k| k > 0).count();
     outln!(
-        "method   not recorded in the blob; {}",
-        match used {
-            0 => "a single leaf has no order to choose",
-            1 => "one order at every node, as --method sah bakes",
-            _ => "orders chosen per node, as --method ordered or srdh bake",
+        "ids      {}",
+        if bvh.ids().is_empty() {
+            "none stored: a hit's primitive id is its position in the blob"
+        } else {
+            "each triangle's position in the baked input, passed to filters"
         }
     );
+    if bvh.provenance().is_empty() {
+        // A blob written from arrays, not by a bake: say what its orders show.
+        let used = kernels.iter().filter(|&&k| k > 0).count();
+        outln!(
+            "method   not recorded in the blob; {}",
+            match used {
+                0 => "a single leaf has no order to choose",
+                1 => "one order at every node, as --method sah bakes",
+                _ => "orders chosen per node, as a trained bake chooses them",
+            }
+        );
+    } else {
+        for line in bvh.provenance().lines() {
+            match line.split_once(": ") {
+                Some((key, value)) => outln!("{key:<8} {value}"),
+                None => outln!("         {line}"),
+            }
+        }
+    }
     outln!(
         "next: srdh trace {0} RAYS (rays from: srdh rays SCENE -o RAYS), or srdh render SCENE {0} -o cost.png",
         args.blob.display()

@@ -1,6 +1,7 @@
 //! One module per subcommand, plus what they share.
 
 pub mod bake;
+pub mod bake_config;
 pub mod bench;
 pub mod chart;
 pub mod compare;
@@ -14,10 +15,10 @@ pub mod trace;
 
 use anyhow::{bail, Context};
 use memmap2::Mmap;
-use srdh_build::bench::BenchConfig;
-use srdh_build::procedural::ProceduralSpec;
-use srdh_build::scene::Scene;
-use srdh_build::srdh::KernelSet;
+use srdh_build::scene::{MeshFormat, Scene, SceneFile};
+use srdh_build::srdh::SrdhConfig;
+use srdh_eval::bench::BenchConfig;
+use srdh_eval::procedural::ProceduralSpec;
 use std::fs::File;
 use std::path::{Path, PathBuf};
 
@@ -69,7 +70,8 @@ pub fn at_least_one(text: &str) -> Result<usize, String> {
 #[derive(clap::Args)]
 #[group(required = true, multiple = false)]
 pub struct SceneArg {
-    /// The scene description (`scene.toml`).
+    /// The scene description (`scene.toml`); `bake` also takes a bare mesh
+    /// (`.obj`, `.gltf`, `.glb`).
     #[arg(value_name = "SCENE")]
     scene: Option<PathBuf>,
     /// Generate the scene in memory instead of loading one:
@@ -85,13 +87,36 @@ pub struct SceneArg {
 }
 
 impl SceneArg {
-    /// Load or generate the scene.
+    /// Load or generate the scene, which must have a camera and lights.
     pub fn load(&self) -> anyhow::Result<Scene> {
         match (&self.scene, &self.procedural) {
             (_, Some(spec)) => Ok(spec.generate()?),
             (Some(path), None) => Ok(Scene::load(path)?),
             (None, None) => bail!("no scene given"),
         }
+    }
+
+    /// Load or generate the scene as its file gives it: a `scene.toml`
+    /// without a camera or lights, or a bare mesh, loads too.
+    pub fn load_file(&self) -> anyhow::Result<SceneFile> {
+        match (&self.scene, &self.procedural) {
+            (_, Some(spec)) => {
+                let scene = spec.generate()?;
+                Ok(SceneFile {
+                    path: PathBuf::from(spec.to_string()),
+                    triangles: scene.triangles,
+                    camera: Some(scene.camera),
+                    lights: scene.lights,
+                })
+            }
+            (Some(path), None) => Ok(SceneFile::load(path)?),
+            (None, None) => bail!("no scene given"),
+        }
+    }
+
+    /// Whether the scene is a bare mesh, which has no camera or lights.
+    pub fn is_bare_mesh(&self) -> bool {
+        self.path().is_some_and(MeshFormat::is_mesh)
     }
 
     /// The files the scene is read from: the `scene.toml` and, when it
@@ -106,6 +131,9 @@ impl SceneArg {
         };
         check_input(path)?;
         let mut files = vec![path.clone()];
+        if MeshFormat::is_mesh(path) {
+            return Ok(files);
+        }
         let description = std::fs::read_to_string(path)
             .ok()
             .and_then(|text| srdh_build::scene::SceneDescription::parse(&text, path).ok());
@@ -238,7 +266,7 @@ pub fn write_text(path: &Path, text: &str) -> anyhow::Result<()> {
 #[derive(clap::Args)]
 pub struct EvalArgs {
     /// Resolution N of the N×N test render [default: 256; with `stability
-    /// --moves`, 64, one render per changed setup].
+    /// --moves` or `--predict`, 64, one render per setup].
     #[arg(long, value_parser = resolution())]
     pub test_res: Option<u32>,
     /// Test on this ray file instead of rendering the test rays.
@@ -248,7 +276,7 @@ pub struct EvalArgs {
     #[arg(long, default_value_t = BenchConfig::default().kernel_passes)]
     pub kernel_passes: usize,
     #[command(flatten)]
-    pub build: bake::BuildArgs,
+    pub build: bake_config::BuildArgs,
 }
 
 impl EvalArgs {
@@ -270,14 +298,15 @@ impl EvalArgs {
         Ok(BenchConfig {
             test_res,
             test_rays,
-            srdh: self.build.srdh_config(KernelSet::All)?,
+            srdh: self.build.apply(SrdhConfig::DEFAULT)?,
             kernel_passes: self.kernel_passes,
             ..BenchConfig::default()
         })
     }
 }
 
-/// Map a regular file read-only.
+/// Map a regular file read-only: a ray file (blobs are mapped and validated
+/// by `srdh_core::MappedBvh`).
 pub fn map_file(path: &Path) -> anyhow::Result<Mmap> {
     check_input(path)?;
     let file = File::open(path).with_context(|| format!("cannot open {}", path.display()))?;

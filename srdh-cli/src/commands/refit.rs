@@ -4,10 +4,13 @@ use crate::output::outln;
 use anyhow::Context;
 use srdh_build::bake::BakeConfig;
 use srdh_build::blob::write_blob;
+use srdh_build::blob::BlobBytes;
 use srdh_build::rayfile::read_rays;
 use srdh_build::refit::{refit, Order};
 use srdh_build::tree::Bvh;
+use srdh_core::refit::{refit_in_place, scratch_len, RefitOptions};
 use srdh_core::BvhView;
+use srdh_core::MappedBvh;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -26,8 +29,17 @@ pub struct Args {
     /// Price the candidates on these rays. Without it, the new rays are
     /// split: ray i validates when bit 0 of splitmix64(i) is set (about
     /// half, whatever the lights per pixel), the rest are refitted from.
-    #[arg(long, value_name = "VAL.rays")]
+    #[arg(long, value_name = "VAL.rays", conflicts_with = "in_place")]
     validate: Option<PathBuf>,
+    /// Refit the one blob with srdh-core's run-time refit, what an engine
+    /// runs with no builder (`srdh_core::refit::refit_in_place`): its leaf
+    /// orders and kernels re-chosen from all of NEW (or the fixed order
+    /// that costs NEW less), with no other candidate and no validation, and
+    /// the wide nodes keep their shape (a refit without it opens them again
+    /// by NEW's visits, which the wide traversal prefers). The same bytes as
+    /// the library's refit of that blob on NEW keeping the wide shape.
+    #[arg(long)]
+    in_place: bool,
     /// The kept tree (a file is replaced atomically, a symbolic link's
     /// target is, a character device or FIFO is written into; never an
     /// input).
@@ -35,15 +47,10 @@ pub struct Args {
     output: PathBuf,
 }
 
-/// The tree of the blob at `path`, owned. Blobs keep no source index: the
-/// triangles' order in the blob is their identity.
+/// The tree of the blob at `path`, owned, with its primitive ids.
 fn load_tree(path: &Path) -> anyhow::Result<Bvh> {
-    let map = super::map_file(path)?;
-    let view =
-        BvhView::from_bytes(&map).with_context(|| format!("{} is not a valid srdh blob", path.display()))?;
-    let identity = (0..view.triangles().len() as u32).collect();
-    Bvh::new(view.nodes().to_vec(), view.triangles().to_vec(), identity)
-        .with_context(|| format!("{}: its tree cannot be rebuilt", path.display()))
+    let mapped = MappedBvh::open(path)?;
+    Bvh::from_view(&mapped.view()).with_context(|| format!("{}: its tree cannot be rebuilt", path.display()))
 }
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
@@ -54,6 +61,9 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         super::check_input(path)?;
     }
     super::check_output(&args.output, &inputs)?;
+    if args.in_place {
+        return run_in_place(args);
+    }
     let start = Instant::now();
     let trees = args
         .blobs
@@ -123,6 +133,45 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         r.refit_ms + r.select_ms,
         r.refit_ms,
         r.select_ms
+    );
+    Ok(())
+}
+
+/// `--in-place`: srdh-core's refit of the one blob, timed without the loading.
+fn run_in_place(args: &Args) -> anyhow::Result<()> {
+    let [path] = &args.blobs[..] else {
+        anyhow::bail!("--in-place refits one blob, {} were given", args.blobs.len());
+    };
+    let mut blob = BlobBytes::new();
+    blob.extend_from_slice(&super::map_file(path)?);
+    let rays = read_rays(&args.rays)?;
+    let view =
+        BvhView::from_bytes(&blob).with_context(|| format!("{} is not a valid srdh blob", path.display()))?;
+    let mut scratch = vec![0u32; scratch_len(&view, &rays)];
+    let start = Instant::now();
+    let summary = refit_in_place(&mut blob, &rays, &mut scratch, &RefitOptions::default())
+        .with_context(|| format!("cannot refit {}", path.display()))?;
+    let ms = start.elapsed().as_secs_f64() * 1e3;
+    srdh_build::atomic::write_atomic(&args.output, |w| w.write_all(&blob))
+        .with_context(|| format!("cannot write {}", args.output.display()))?;
+    let per_ray = |tests: u64| tests as f64 / rays.len().max(1) as f64;
+    outln!(
+        "refitted {} in place from {} rays of {} ({} hits, {} words of scratch)",
+        path.display(),
+        rays.len(),
+        args.rays.display(),
+        summary.hits,
+        scratch.len()
+    );
+    outln!("box + triangle tests per ray of {}:", args.rays.display());
+    outln!("  refitted       {:>8.3}", per_ray(summary.refitted_tests));
+    for (kernel, &tests) in srdh_core::Kernel::ALL.iter().zip(&summary.fixed_tests) {
+        outln!("  {:<14} {:>8.3}", kernel.name(), per_ray(tests));
+    }
+    let kept = summary.kept_fixed.map_or("refitted", srdh_core::Kernel::name);
+    outln!(
+        "kept {kept} into {}; the refit took {ms:.1} ms",
+        args.output.display()
     );
     Ok(())
 }

@@ -5,10 +5,10 @@ use crate::output::outln;
 use anyhow::{bail, Context};
 use srdh_build::atomic::write_atomic;
 use srdh_build::raygen::shadow_rays_with_pixels;
-use srdh_build::render::{render, Render, RenderError, MAX_RENDER_RES};
 use srdh_build::sah::{build_sah, SahConfig};
 use srdh_build::scene::Scene;
-use srdh_core::BvhView;
+use srdh_core::MappedBvh;
+use srdh_eval::render::{render, Render, RenderError, MAX_RENDER_RES};
 use std::path::{Path, PathBuf};
 
 /// Draw a scene's shadows and, per blob, where its shadow rays spend their
@@ -57,15 +57,9 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let maps = args
         .blobs
         .iter()
-        .map(|p| super::map_file(p))
-        .collect::<anyhow::Result<Vec<_>>>()?;
-    let views = maps
-        .iter()
-        .zip(&args.blobs)
-        .map(|(map, path)| {
-            BvhView::from_bytes(map).with_context(|| format!("{} is not a valid srdh blob", path.display()))
-        })
-        .collect::<anyhow::Result<Vec<_>>>()?;
+        .map(MappedBvh::open)
+        .collect::<Result<Vec<_>, _>>()?;
+    let views: Vec<_> = maps.iter().map(MappedBvh::view).collect();
     // The scene's own SAH tree makes the rays, as `srdh rays` does.
     let sah = build_sah(&scene.triangles, &SahConfig::default()).context("SAH build failed")?;
     let rays = shadow_rays_with_pixels(&scene, &sah.view(), args.res, args.seed);

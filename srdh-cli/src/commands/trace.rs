@@ -2,9 +2,9 @@
 
 use crate::output::outln;
 use anyhow::Context;
-use srdh_build::eval::{count, time_traversal, Traversal};
 use srdh_build::rayfile::{parse_rays, write_occ};
-use srdh_core::BvhView;
+use srdh_core::MappedBvh;
+use srdh_eval::eval::{count, time_traversal, Traversal};
 use std::path::PathBuf;
 
 /// Trace a ray set through a blob.
@@ -32,33 +32,21 @@ pub struct Args {
     /// The loop the timed passes run: `wide`, what `occluded` traces, or
     /// `binary`, the binary tree one node at a time (for comparison; the
     /// answers and counts are the same either way).
-    #[arg(long, value_enum, default_value_t = TraversalArg::Wide)]
-    traversal: TraversalArg,
-}
-
-/// `--traversal`.
-#[derive(Clone, Copy, clap::ValueEnum)]
-enum TraversalArg {
-    Wide,
-    Binary,
+    #[arg(long, value_enum, default_value_t = Traversal::Wide)]
+    traversal: Traversal,
 }
 
 pub fn run(args: &Args) -> anyhow::Result<()> {
     if let Some(path) = &args.output {
         super::check_output(path, &[&args.blob, &args.rays])?;
     }
-    let blob_map = super::map_file(&args.blob)?;
-    let bvh = BvhView::from_bytes(&blob_map)
-        .with_context(|| format!("{} is not a valid srdh blob", args.blob.display()))?;
+    let mapped = MappedBvh::open(&args.blob)?;
+    let bvh = mapped.view();
     let rays_map = super::map_file(&args.rays)?;
     let rays =
         parse_rays(&rays_map).with_context(|| format!("{} is not a valid ray file", args.rays.display()))?;
     let (counts, answers) = count(&bvh, rays);
-    let traversal = match args.traversal {
-        TraversalArg::Wide => Traversal::Wide,
-        TraversalArg::Binary => Traversal::Binary,
-    };
-    let timing = time_traversal(&bvh, rays, args.passes, args.threads, traversal)
+    let timing = time_traversal(&bvh, rays, args.passes, args.threads, args.traversal)
         .context("cannot start the trace threads")?;
     if let Some(path) = &args.output {
         write_occ(path, &answers)?;
