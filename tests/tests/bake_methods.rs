@@ -2,21 +2,20 @@
 //! JSON report keeps its schema.
 
 use srdh_build::bake::{bake, BakeConfig, Method};
-use srdh_build::bench::{run_bench, BenchConfig};
 use srdh_build::blob::encode_blob;
-use srdh_build::demo::demo_scene;
 use srdh_build::srdh::KernelSet;
+use srdh_eval::bench::{run_bench, BenchConfig};
+use srdh_eval::demo::demo_scene;
 
 #[test]
 fn every_method_bakes_byte_identical_blobs_on_any_thread_count() {
     let scene = demo_scene();
     let one_thread = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
-    for method in [Method::Sah, Method::Ordered, Method::Srdh] {
+    for method in Method::ALL {
         for kernels in [KernelSet::Lr, KernelSet::All] {
             let config = BakeConfig {
                 method,
-                kernels,
-                ..BakeConfig::default()
+                ..BakeConfig::default().with_kernels(kernels)
             };
             let first = encode_blob(bake(&scene, &config).unwrap().view()).unwrap();
             let again = encode_blob(bake(&scene, &config).unwrap().view()).unwrap();

@@ -431,9 +431,31 @@ fn invalid_wide_trees_inside_valid_archives_are_rejected() {
         wide_error(WideTreeError::BadArity { node: 0 })
     );
     assert_eq!(
-        patched(0, &|n| n.reserved[6] = 1),
+        patched(0, &|n| n.reserved[2] = 1),
         wide_error(WideTreeError::ReservedNotZero { node: 0 })
     );
+    let binary_nodes = bvh.nodes().len();
+    assert_eq!(
+        patched(1, &|n| n.binary = binary_nodes as u32),
+        wide_error(WideTreeError::BinaryOutOfRange {
+            node: 1,
+            binary: binary_nodes as u32,
+            count: binary_nodes
+        })
+    );
+    // Every wide node stands for the binary node whose triangles it covers
+    // (children follow their parent: a reverse sweep sees them first).
+    let ranges = bvh.subtree_ranges();
+    let mut covered = vec![(0u32, 0u32); wide.len()];
+    for w in (0..wide.len()).rev() {
+        let node = &wide[w];
+        let slot_range = |s: usize| match node.slot_count(s) {
+            0 => covered[node.slot_index(s) as usize],
+            count => (node.slot_index(s), node.slot_index(s) + count),
+        };
+        covered[w] = (slot_range(0).0, slot_range(usize::from(node.arity) - 1).1);
+        assert_eq!(covered[w], ranges[node.binary as usize], "wide node {w}");
+    }
     assert_eq!(
         patched(0, &|n| n.bounds[0][0] = f32::NAN),
         wide_error(WideTreeError::BadBounds { node: 0, slot: 0 })

@@ -159,8 +159,8 @@ fn random_triangles_and_rays_at_extreme_coordinates_agree_with_exact_arithmetic(
         }
     }
     eprintln!("{decided} rays decided by exact arithmetic ({hits} hits), {undecided} within rounding of an edge or end");
-    // Most random rays pass a sliver or start far away (see the README's
-    // Limits) and are undecided; enough of both answers must remain.
+    // Most random rays pass a sliver or start far away (see docs/blob.md,
+    // "Where answers are exact") and are undecided; enough of both answers must remain.
     assert!(
         hits >= 400 && decided - hits >= 60,
         "{hits} hits, {decided} decided, {undecided} not"

@@ -75,6 +75,11 @@ fn trace_corpus() {
 }
 
 #[test]
+fn refit_corpus() {
+    replay("refit");
+}
+
+#[test]
 fn bake_corpus() {
     replay("bake");
 }
@@ -85,11 +90,16 @@ fn scene_corpus() {
 }
 
 #[test]
+fn gltf_corpus() {
+    replay("gltf");
+}
+
+#[test]
 fn every_target_is_replayed() {
     let names: Vec<&str> = TARGETS.iter().map(|(name, _)| *name).collect();
     assert_eq!(
         names,
-        ["blob", "trace", "bake", "scene"],
+        ["blob", "trace", "refit", "bake", "scene", "gltf"],
         "add a replay test for the new target"
     );
 }
@@ -107,6 +117,34 @@ fn seeds_pass_and_are_small() {
             seed.bytes.len()
         );
         body(seed.target)(&seed.bytes);
+    }
+}
+
+/// The committed seeds are their generators' bytes today: a seed left from
+/// an older blob format would start the fuzzer on inputs the validator
+/// refuses at the version check.
+#[test]
+fn committed_seeds_are_current() {
+    let bless = "cargo test -p srdh-tests --test fuzz_replay -- --ignored write_seed_corpus";
+    let generated = seeds::all();
+    for seed in &generated {
+        let path = fuzz_dir().join("corpus").join(seed.target).join(&seed.name);
+        let committed = std::fs::read(&path).unwrap_or_default();
+        assert!(
+            committed == seed.bytes,
+            "fuzz/corpus/{}/{} is stale or missing: {bless}",
+            seed.target,
+            seed.name
+        );
+    }
+    for (target, _) in TARGETS {
+        for path in files(&fuzz_dir().join("corpus").join(target)) {
+            let name = path.file_name().and_then(|n| n.to_str()).unwrap_or_default();
+            assert!(
+                !name.starts_with("seed-") || generated.iter().any(|s| s.target == target && s.name == name),
+                "fuzz/corpus/{target}/{name} has no generator in srdh_fuzz_logic::seeds: delete it"
+            );
+        }
     }
 }
 

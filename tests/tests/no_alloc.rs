@@ -1,15 +1,15 @@
 //! The traced path never allocates: a counting global allocator (this test
 //! binary's own) watches `BvhView::from_bytes`, `BvhView::new`, `occluded`,
-//! `occluded_counted`, `occluded_counted_wide`, `occluded_batch` and `occluded_reference` over
-//! thousands of rays.
+//! `occluded_counted`, `occluded_counted_wide`, `occluded_batch`, `occluded_reference`,
+//! `occluded_filtered` and `occluded_filtered_batch` over thousands of rays.
 
 mod support;
 
 use srdh_build::blob::encode_blob;
 use srdh_build::sah::SahConfig;
 use srdh_core::{
-    occluded, occluded_batch, occluded_counted, occluded_counted_wide, occluded_reference, BvhView, Kernel,
-    Ray,
+    occluded, occluded_batch, occluded_counted, occluded_counted_wide, occluded_filtered,
+    occluded_filtered_batch, occluded_reference, BvhView, Hit, Kernel, Ray,
 };
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -94,9 +94,12 @@ fn tracing_a_mapped_blob_does_not_allocate() {
         .map(|_| random_ray(&mut rng, &triangles, 30.0))
         .collect();
     let mut answers = vec![false; rays.len()];
+    let mut filtered_answers = vec![false; rays.len()];
     let mut short_answers = vec![false; 10];
+    // An alpha mask over the primitive ids, and a filter that rejects all.
+    let mask = |hit: Hit| hit.primitive.wrapping_mul(0x9E37_79B1) >> 31 == 0 && hit.u + hit.v <= 1.0;
 
-    let ((hits, nodes, batch_hits), allocations) = count_allocations(|| {
+    let ((hits, nodes, batch_hits, filtered_hits), allocations) = count_allocations(|| {
         let mut hits = 0usize;
         let mut nodes = 0u64;
         for chunk in rays.chunks(500) {
@@ -112,6 +115,10 @@ fn tracing_a_mapped_blob_does_not_allocate() {
                 let (counted, stats) = occluded_counted(&binary, ray);
                 let (reference, _) = occluded_reference(&binary, ray);
                 assert!(hit == wide && hit == counted && hit == reference && hit == occluded(&binary, ray));
+                assert!(
+                    !occluded_filtered(&view, ray, |_| false) && !occluded_filtered(&binary, ray, |_| false)
+                );
+                assert!(occluded_filtered(&view, ray, mask) <= hit);
                 hits += usize::from(hit);
                 nodes += stats.nodes;
             }
@@ -119,11 +126,17 @@ fn tracing_a_mapped_blob_does_not_allocate() {
         let view = BvhView::from_bytes(&blob).unwrap();
         occluded_batch(&view, &rays, &mut answers).unwrap();
         assert!(occluded_batch(&view, &rays, &mut short_answers).is_err());
-        (hits, nodes, answers.iter().filter(|&&a| a).count())
+        occluded_filtered_batch(&view, &rays, &mut filtered_answers, mask).unwrap();
+        let count = |answers: &[bool]| answers.iter().filter(|&&a| a).count();
+        (hits, nodes, count(&answers), count(&filtered_answers))
     });
     assert_eq!(allocations, 0, "the traced path allocated {allocations} times");
     // The work was real.
     assert_eq!(hits, batch_hits);
     assert!(hits > 500 && hits < 4500, "{hits} hits");
+    assert!(
+        filtered_hits > 100 && filtered_hits < hits,
+        "{filtered_hits} filtered hits"
+    );
     assert!(nodes > 5000 * 3, "{nodes} nodes visited");
 }

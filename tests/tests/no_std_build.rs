@@ -2,7 +2,9 @@
 //! with `panic = "abort"` and no allocator, builds and links against
 //! `srdh-core` (a `std` or `alloc` anywhere in its dependency graph would
 //! fail the link). On Linux the library is then loaded and its exported
-//! function must answer exactly as `occluded` does.
+//! function must answer exactly as `occluded` does. Where rustup has the
+//! bare-metal target `thumbv7em-none-eabihf` (Cortex-M4F, no OS), the
+//! consumer is also built for it, as a static library.
 
 mod support;
 
@@ -14,17 +16,83 @@ fn workspace_root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
+/// The cargo running this test, or `None` (with a printed note).
+fn cargo() -> Option<OsString> {
+    let cargo = std::env::var_os("CARGO").or_else(|| option_env!("CARGO").map(Into::into));
+    if cargo.is_none() {
+        eprintln!("skipping the no_std build: CARGO is not set (run this test through cargo)");
+    }
+    cargo
+}
+
+/// The bare-metal target the consumer is also built for.
+const BARE_METAL: &str = "thumbv7em-none-eabihf";
+
+/// Build the consumer as a static library for [`BARE_METAL`], where rustup
+/// has that target's standard library (`rustup target add
+/// thumbv7em-none-eabihf`); says so and passes where it has not.
+#[test]
+fn no_std_consumer_builds_for_a_bare_metal_target() {
+    let Some(cargo) = cargo() else {
+        return;
+    };
+    let installed = Command::new("rustup")
+        .args(["target", "list", "--installed"])
+        .output()
+        .map(|out| {
+            String::from_utf8_lossy(&out.stdout)
+                .lines()
+                .any(|l| l.trim() == BARE_METAL)
+        })
+        .unwrap_or(false);
+    if !installed {
+        eprintln!(
+            "skipping the {BARE_METAL} build: the target is not installed (rustup target add {BARE_METAL})"
+        );
+        return;
+    }
+    let root = workspace_root();
+    let target = root.join("target").join("no_std_consumer");
+    let output = Command::new(&cargo)
+        .current_dir(&root)
+        .args([
+            "rustc",
+            "--manifest-path",
+            "tools/no_std_consumer/Cargo.toml",
+            "--release",
+        ])
+        .args(["--target", BARE_METAL, "--crate-type", "staticlib"])
+        .env("CARGO_TARGET_DIR", &target)
+        .output()
+        .expect("cargo runs");
+    assert!(
+        output.status.success(),
+        "the no_std consumer failed to build for {BARE_METAL}:\n{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let library = target
+        .join(BARE_METAL)
+        .join("release")
+        .join("libsrdh_no_std_consumer.a");
+    let bytes = std::fs::read(&library).unwrap_or_else(|e| panic!("{}: {e}", library.display()));
+    assert!(
+        bytes.starts_with(b"!<arch>\n"),
+        "{} is not an archive",
+        library.display()
+    );
+    let export = b"srdh_occluded";
+    assert!(
+        bytes.windows(export.len()).any(|w| w == export),
+        "{} does not define srdh_occluded",
+        library.display()
+    );
+}
+
 /// Build the consumer as its README says, into its own target directory
 /// under the workspace's; returns the library's path, or `None` (with a
 /// printed note) when there is no cargo to run.
 fn build_consumer() -> Option<PathBuf> {
-    let cargo: OsString = match std::env::var_os("CARGO").or_else(|| option_env!("CARGO").map(Into::into)) {
-        Some(cargo) => cargo,
-        None => {
-            eprintln!("skipping the no_std build: CARGO is not set (run this test through cargo)");
-            return None;
-        }
-    };
+    let cargo = cargo()?;
     let root = workspace_root();
     let target = root.join("target").join("no_std_consumer");
     let output = Command::new(&cargo)

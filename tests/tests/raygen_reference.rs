@@ -88,8 +88,8 @@ fn generated_rays_reproduce_the_reference_ray_sets() {
     );
     const N: u32 = 256;
     for name in scenes {
-        let scene = Scene::load(&shared.join("scenes").join(&name).join("scene.toml")).unwrap();
-        let reference = read_rays(&shared.join("rays").join(&name).join("eval256.rays")).unwrap();
+        let scene = Scene::load(shared.join("scenes").join(&name).join("scene.toml")).unwrap();
+        let reference = read_rays(shared.join("rays").join(&name).join("eval256.rays")).unwrap();
         let bvh = build_sah(&scene.triangles, &SahConfig::default()).unwrap();
         let rays = shadow_rays(&scene, &bvh.view(), N, 0);
         assert_eq!(rays.len(), reference.len(), "{name}: ray count");

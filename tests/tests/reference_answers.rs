@@ -6,6 +6,8 @@
 //! `t = tmin` / `t = tmax` (Embree excludes `tmin`). Each mismatch is
 //! classified from f64 margins, and at most 1 in 10,000 rays may differ.
 
+mod support;
+
 use srdh_build::bake::{bake_timed, BakeConfig, Method};
 use srdh_build::blob::encode_blob;
 use srdh_build::rayfile::{read_occ, read_rays};
@@ -13,6 +15,7 @@ use srdh_build::scene::Scene;
 use srdh_build::srdh::KernelSet;
 use srdh_core::{occluded_batch, BvhView, Ray, Triangle};
 use std::path::Path;
+use support::f64v::{cross, dot, sub};
 
 /// How far inside (+) or outside (−) triangle `tri` the ray's line passes,
 /// as the smallest barycentric coordinate, and the hit parameter; f64.
@@ -20,15 +23,6 @@ fn margins(tri: &Triangle, ray: &Ray) -> Option<(f64, f64)> {
     let v = |p: [f32; 3]| p.map(f64::from);
     let [a, b, c] = tri.v.map(v);
     let (o, d) = (v(ray.origin), v(ray.dir));
-    let sub = |x: [f64; 3], y: [f64; 3]| [x[0] - y[0], x[1] - y[1], x[2] - y[2]];
-    let cross = |x: [f64; 3], y: [f64; 3]| {
-        [
-            x[1] * y[2] - x[2] * y[1],
-            x[2] * y[0] - x[0] * y[2],
-            x[0] * y[1] - x[1] * y[0],
-        ]
-    };
-    let dot = |x: [f64; 3], y: [f64; 3]| x[0] * y[0] + x[1] * y[1] + x[2] * y[2];
     let (e1, e2) = (sub(b, a), sub(c, a));
     let p = cross(d, e2);
     let det = dot(e1, p);
@@ -107,11 +101,11 @@ fn compare(triangles: &[Triangle], rays: &[Ray], ours: &[bool], reference: &[boo
 }
 
 fn check_scene(shared: &Path, name: &str) -> Vec<String> {
-    let scene = Scene::load(&shared.join("scenes").join(name).join("scene.toml")).unwrap();
+    let scene = Scene::load(shared.join("scenes").join(name).join("scene.toml")).unwrap();
     let dir = shared.join("rays").join(name);
-    let rays = read_rays(&dir.join("eval256.rays")).unwrap();
-    let brute = read_occ(&dir.join("eval256.brute.occ")).unwrap();
-    let embree = read_occ(&dir.join("eval256.embree.occ")).unwrap();
+    let rays = read_rays(dir.join("eval256.rays")).unwrap();
+    let brute = read_occ(dir.join("eval256.brute.occ")).unwrap();
+    let embree = read_occ(dir.join("eval256.embree.occ")).unwrap();
     assert_eq!(brute.len(), rays.len(), "{name}: brute answers");
     assert_eq!(embree.len(), rays.len(), "{name}: Embree answers");
     let mut lines = Vec::new();
@@ -124,8 +118,7 @@ fn check_scene(shared: &Path, name: &str) -> Vec<String> {
     ] {
         let config = BakeConfig {
             method,
-            kernels,
-            ..BakeConfig::default()
+            ..BakeConfig::default().with_kernels(kernels)
         };
         let (bvh, times) = bake_timed(&scene, &config).unwrap();
         // The SRDH bakes must test restructured trees, not the SAH tree the

@@ -374,7 +374,10 @@ fn expect_tree(what: &str, result: Result<Bvh, BuildError>, valid: bool) -> Opti
         Err(e) => {
             assert!(!valid, "{what} failed on a valid input: {e}");
             assert!(
-                matches!(e, BuildError::InvalidConfig(_) | BuildError::DepthTooSmall { .. }),
+                matches!(
+                    e,
+                    BuildError::InvalidConfig(_) | BuildError::DepthTooSmall { .. } | BuildError::Conflict(_)
+                ),
                 "{what}: unexpected error {e}"
             );
             None
@@ -413,7 +416,7 @@ pub fn bake(data: &[u8]) {
         assert_eq!(hits.hits(i), &expected[..], "all-hits of {ray:?}");
     }
 
-    let srdh_valid = valid && srdh.sah_weight.is_finite() && srdh.sah_weight >= 0.0;
+    let srdh_valid = valid && srdh.sah_weight.is_finite() && srdh.sah_weight >= 0.0 && srdh.check().is_ok();
     // `build_srdh` copies subtrees from the SAH tree it is given; given one
     // of other triangles (the soup mirrored), it must copy none that is
     // wrong, and `srdh_stage` below gets the soup's own.
@@ -434,7 +437,6 @@ pub fn bake(data: &[u8]) {
         method: Method::Srdh,
         train_res: 3,
         train_seed: 7,
-        kernels: KernelSet::All,
         srdh,
         kernel_passes: usize::from(case.flags >> flags::PASSES_SHIFT & 0b11),
         wide_opening: srdh_build::wide::WideOpening::Rays,
@@ -468,9 +470,14 @@ pub fn bake(data: &[u8]) {
         check_tree(bvh, &soup, &rays);
     }
     if case.flags & flags::FULL_BAKE != 0 {
-        for method in [Method::Sah, Method::Ordered, Method::Srdh] {
+        for method in Method::ALL {
             let config = BakeConfig { method, ..config };
-            let valid = if method == Method::Srdh { srdh_valid } else { valid };
+            // Every bake checks the whole configuration first.
+            let valid = if method == Method::Sah {
+                valid && srdh.check().is_ok()
+            } else {
+                srdh_valid
+            };
             if let Some(bvh) = expect_tree("bake", bake::bake(&scene, &config), valid) {
                 check_tree(&bvh, &soup, &rays);
             }

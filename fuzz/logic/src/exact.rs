@@ -19,7 +19,7 @@ pub enum Exact {
     /// Or a vertex − origin difference exceeds `f32::MAX`, where the box test
     /// overflows and may lose the hit, or a direction component is
     /// subnormal, which the tests take as zero (f32's limits, in the
-    /// README's Limits).
+    /// docs/blob.md, "Where answers are exact").
     Near,
 }
 
@@ -99,7 +99,7 @@ pub fn segment_meets_triangle(triangle: &Triangle, ray: &Ray) -> Exact {
         return Exact::Near;
     }
     // A subnormal direction component's `1/d` overflows f32: the box and
-    // triangle tests take it as zero (the README's Limits), which moves the
+    // triangle tests take it as zero (docs/blob.md, "Where answers are exact"), which moves the
     // segment once `t` is large enough to make it count.
     if ray.dir.iter().any(|d| d.is_subnormal()) {
         return Exact::Near;

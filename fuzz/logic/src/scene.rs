@@ -2,7 +2,7 @@
 
 use srdh_build::bake::{bake, BakeConfig};
 use srdh_build::blob::encode_blob;
-use srdh_build::scene::{parse_obj, Light, Scene, SceneDescription};
+use srdh_build::scene::{parse_obj, Light, Scene, SceneDescription, SceneFile};
 use srdh_core::BvhView;
 use std::path::Path;
 
@@ -14,12 +14,14 @@ const MAX_BAKED_TRIANGLES: usize = 512;
 /// is replaced for the string entry points; `parse_obj` also reads the raw
 /// bytes.
 ///
-/// `SceneDescription::parse`, `parse_obj` and `Scene::from_toml_and_obj_str`
-/// must return an error (whose message formats) or a valid scene: at least
-/// one light, every number finite, `0 < fov < 180`, at least one triangle,
-/// every triangle finite; the combined call succeeds exactly when both parts
-/// do. A valid scene of up to 512 triangles must bake (SRDH, a 4×4 training
-/// render) into a blob that validates.
+/// `SceneDescription::parse`, `parse_obj` and
+/// `SceneFile::from_toml_and_obj_str` must return an error (whose message
+/// formats) or a valid scene: every number finite, `0 < fov < 180`, at
+/// least one triangle, every triangle finite; the combined call succeeds
+/// exactly when both parts do, and its scene renders exactly when the
+/// description gives a camera and a light. A renderable scene of up to 512
+/// triangles must bake (SRDH, a 4×4 training render) into a blob that
+/// validates.
 pub fn scene(data: &[u8]) {
     let (toml_bytes, obj_bytes) = match data.iter().position(|&b| b == 0) {
         Some(nul) => (&data[..nul], &data[nul + 1..]),
@@ -43,14 +45,27 @@ pub fn scene(data: &[u8]) {
         }
     }
     let mesh_ok = parse_obj(obj.as_bytes(), Path::new("mesh.obj")).is_ok();
-    match Scene::from_toml_and_obj_str(&toml, &obj) {
-        Ok(scene) => {
+    match SceneFile::from_toml_and_obj_str(&toml, &obj) {
+        Ok(file) => {
             let d = description.expect("a scene whose description was refused");
             assert!(mesh_ok, "a scene whose mesh was refused");
-            assert_eq!((scene.camera, &scene.lights), (d.camera, &d.lights));
-            assert!(!scene.triangles.is_empty() && scene.triangles.iter().all(|t| t.is_finite()));
-            if scene.triangles.len() <= MAX_BAKED_TRIANGLES {
-                check_bakes(&scene);
+            assert_eq!((file.camera, &file.lights), (d.camera, &d.lights));
+            assert!(!file.triangles.is_empty() && file.triangles.iter().all(|t| t.is_finite()));
+            let renderable = d.camera.is_some() && !d.lights.is_empty();
+            match file.into_scene() {
+                Ok(scene) => {
+                    assert!(renderable, "a scene without a camera or light renders");
+                    if scene.triangles.len() <= MAX_BAKED_TRIANGLES {
+                        check_bakes(&scene);
+                    }
+                }
+                Err(e) => {
+                    assert!(
+                        !renderable,
+                        "a scene with a camera and lights does not render: {e}"
+                    );
+                    drop(e.to_string());
+                }
             }
         }
         Err(e) => {
@@ -68,13 +83,13 @@ fn finite(v: &[f64; 3]) -> bool {
 }
 
 fn check_description(d: &SceneDescription) {
-    let c = &d.camera;
-    assert!(finite(&c.eye) && finite(&c.target) && finite(&c.up), "{c:?}");
-    assert!(
-        c.eye != c.target && c.fov_y_deg > 0.0 && c.fov_y_deg < 180.0,
-        "{c:?}"
-    );
-    assert!(!d.lights.is_empty());
+    if let Some(c) = &d.camera {
+        assert!(finite(&c.eye) && finite(&c.target) && finite(&c.up), "{c:?}");
+        assert!(
+            c.eye != c.target && c.fov_y_deg > 0.0 && c.fov_y_deg < 180.0,
+            "{c:?}"
+        );
+    }
     for light in &d.lights {
         match light {
             Light::Point { position } => assert!(finite(position)),

@@ -41,13 +41,79 @@ pub fn all() -> Vec<Seed> {
     for (name, rays) in trace_seeds() {
         add("trace", name, encode_rays(&rays));
     }
+    // The trace seeds' rays refitted from, with two passes of all kernels,
+    // one of left/right, and none.
+    for (control, (name, rays)) in [0b010, 0b101, 0b000, 0b110].into_iter().zip(trace_seeds()) {
+        add("refit", name, [&[control][..], &encode_rays(&rays)].concat());
+    }
     for (name, case) in bake_seeds() {
         add("bake", name, case.encode());
     }
     for (name, toml, obj) in SCENES {
         add("scene", name, [toml.as_bytes(), b"\0", obj.as_bytes()].concat());
     }
+    for (name, bytes) in gltf_seeds() {
+        add("gltf", name, bytes);
+    }
     seeds
+}
+
+/// glTF files: a GLB whose nodes translate, rotate, scale and transform by
+/// a matrix a triangle list, a strip, and a fan with a sparse position;
+/// the same as JSON with its buffer in a data URI; and a GLB of a point
+/// primitive beside an index past the last vertex.
+fn gltf_seeds() -> Vec<(&'static str, Vec<u8>)> {
+    use srdh_build::gltf::glb_bytes;
+    let square: [[f32; 3]; 4] = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 1.0, 0.0]];
+    let mut bin: Vec<u8> = square.iter().flatten().flat_map(|x| x.to_le_bytes()).collect();
+    bin.extend([0u16, 1, 2, 2, 1, 3].iter().flat_map(|i| i.to_le_bytes()));
+    bin.extend([0u8, 1, 2, 3, 2, 0, 0, 0]);
+    bin.extend([5.0f32, 6.0, 7.0].iter().flat_map(|x| x.to_le_bytes()));
+    let views = r#""bufferViews":[{"buffer":0,"byteLength":48},{"buffer":0,"byteOffset":48,"byteLength":12},{"buffer":0,"byteOffset":60,"byteLength":4},{"buffer":0,"byteOffset":64,"byteLength":1},{"buffer":0,"byteOffset":68,"byteLength":12}]"#;
+    let accessors = r#""accessors":[{"bufferView":0,"componentType":5126,"count":4,"type":"VEC3","min":[0,0,0],"max":[1,1,0]},{"bufferView":1,"componentType":5123,"count":6,"type":"SCALAR"},{"bufferView":2,"componentType":5121,"count":4,"type":"SCALAR"},{"bufferView":0,"componentType":5126,"count":4,"type":"VEC3","min":[0,0,0],"max":[5,6,7],"sparse":{"count":1,"indices":{"bufferView":3,"componentType":5121},"values":{"bufferView":4}}}]"#;
+    let scene = r#""scene":0,"scenes":[{"nodes":[0]}],"nodes":[{"translation":[1,2,3],"children":[1,2]},{"rotation":[0,0,0.7071068,0.7071068],"scale":[2,2,2],"mesh":0},{"matrix":[0,1,0,0,1,0,0,0,0,0,1,0,0,0,5,1],"mesh":1}],"meshes":[{"name":"square","primitives":[{"attributes":{"POSITION":0},"indices":1},{"attributes":{"POSITION":0},"indices":2,"mode":5}]},{"name":"fan","primitives":[{"attributes":{"POSITION":3},"mode":6}]}]"#;
+    let document = |buffer: String| {
+        format!(r#"{{"asset":{{"version":"2.0"}},{scene},"buffers":[{buffer}],{views},{accessors}}}"#)
+    };
+    let glb = document(format!(r#"{{"byteLength":{}}}"#, bin.len()));
+    let json = document(format!(
+        r#"{{"byteLength":{},"uri":"data:application/octet-stream;base64,{}"}}"#,
+        bin.len(),
+        base64(&bin)
+    ));
+    let refused = format!(
+        r#"{{"asset":{{"version":"2.0"}},"scenes":[{{"nodes":[0,1]}}],"nodes":[{{"mesh":0}},{{"mesh":1}}],"meshes":[{{"primitives":[{{"attributes":{{"POSITION":0}},"mode":0}}]}},{{"primitives":[{{"attributes":{{"POSITION":0}},"indices":1}}]}}],"buffers":[{{"byteLength":{}}}],{views},"accessors":[{{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}},{{"bufferView":2,"componentType":5121,"count":3,"type":"SCALAR"}}]}}"#,
+        bin.len()
+    );
+    vec![
+        (
+            "hierarchy-list-strip-fan-sparse",
+            glb_bytes(&glb, &bin).expect("a small GLB"),
+        ),
+        ("data-uri", json.into_bytes()),
+        (
+            "points-primitive",
+            glb_bytes(&refused, &bin).expect("a small GLB"),
+        ),
+    ]
+}
+
+/// Standard base64 with padding.
+fn base64(bytes: &[u8]) -> String {
+    const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::new();
+    for chunk in bytes.chunks(3) {
+        let b = [chunk[0], *chunk.get(1).unwrap_or(&0), *chunk.get(2).unwrap_or(&0)];
+        let n = u32::from(b[0]) << 16 | u32::from(b[1]) << 8 | u32::from(b[2]);
+        for k in 0..4 {
+            if k <= chunk.len() {
+                out.push(char::from(ALPHABET[(n >> (18 - 6 * k) & 63) as usize]));
+            } else {
+                out.push('=');
+            }
+        }
+    }
+    out
 }
 
 fn with_control(control: u8, bvh: &Bvh) -> Vec<u8> {

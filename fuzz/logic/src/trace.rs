@@ -73,7 +73,8 @@ pub fn trace(data: &[u8]) {
     }
 }
 
-fn decode_rays(data: &[u8]) -> Vec<Ray> {
+/// The rays an input of [`trace`] names.
+pub(crate) fn decode_rays(data: &[u8]) -> Vec<Ray> {
     let mut r = Reader::new(data);
     let mut rays = Vec::new();
     while !r.is_empty() && rays.len() < MAX_RAYS {

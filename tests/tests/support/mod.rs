@@ -204,3 +204,26 @@ pub fn chain(inner: usize, inner_left: bool, kernel: Kernel) -> Shape {
     }
     shape
 }
+
+/// Vector arithmetic in f64, for the independent computations hits are
+/// checked against.
+pub mod f64v {
+    /// `x − y`.
+    pub fn sub(x: [f64; 3], y: [f64; 3]) -> [f64; 3] {
+        [x[0] - y[0], x[1] - y[1], x[2] - y[2]]
+    }
+
+    /// `x × y`.
+    pub fn cross(x: [f64; 3], y: [f64; 3]) -> [f64; 3] {
+        [
+            x[1] * y[2] - x[2] * y[1],
+            x[2] * y[0] - x[0] * y[2],
+            x[0] * y[1] - x[1] * y[0],
+        ]
+    }
+
+    /// `x · y`.
+    pub fn dot(x: [f64; 3], y: [f64; 3]) -> f64 {
+        x[0] * y[0] + x[1] * y[1] + x[2] * y[2]
+    }
+}
