@@ -206,9 +206,9 @@ pub fn refit_tree(bvh: &Bvh, rays: &[Ray], config: &BakeConfig) -> (Bvh, Option<
 pub enum RefitWide {
     /// Open them again by the new rays' visits where the configuration's
     /// wide nodes open by rays ([`WideOpening::Rays`]), as a trained bake
-    /// does: on moved setups of sibenik, conference and crytek_sponza, up
-    /// to 21% fewer wide nodes and triangles per ray than [`RefitWide::Keep`]
-    /// (docs/results.md). [`refit_tree`] and `srdh refit` do.
+    /// does, since a wide node opened by the rays that now walk it saves
+    /// wide steps once the setup moves (docs/decisions.md, *In-place refit
+    /// keeps the wide shape*). [`refit_tree`] and `srdh refit` do.
     Reopen,
     /// Keep the input's wide shape (a loaded blob's, [`Bvh::from_view`]),
     /// only their child orders following the new kernels: what

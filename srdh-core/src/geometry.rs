@@ -409,7 +409,8 @@ const fn right_first_bits(negative_bits: u32) -> u32 {
 }
 
 /// [`right_first_bits`] of each of the eight sign patterns, made at compile
-/// time: one load per ray instead of twelve kernel evaluations.
+/// time so that a ray's table is one load, not twelve kernel evaluations
+/// (docs/decisions.md, *Compile-time order tables and frame swizzles*).
 const RIGHT_FIRST_TABLES: [u32; 8] = {
     let mut tables = [0; 8];
     let mut signs = 0;
@@ -440,9 +441,7 @@ struct Lanes([f32; 4]);
 /// index or meta word: a small integer, so a subnormal `f32`. With 0 here
 /// `(word − 0)·0` computes a subnormal on every box test, which x86 cores
 /// may finish in a slow microcode assist; with 1 the lane is `(word − 1)·1
-/// = −1`, never subnormal. The same instructions, and on an
-/// AMD EPYC (Zen 3) `srdh trace` ran 1.6–2.6× the rays per second
-/// (docs/results.md, "What made the traversal loop faster").
+/// = −1`, never subnormal (docs/decisions.md, *No subnormal lanes*).
 const UNREAD_LANE: f32 = 1.0;
 
 /// The widening of [`WIDEN`] as one product per extreme, for rays with

@@ -277,9 +277,8 @@ impl Layout {
 }
 
 /// Words of scratch [`refit_in_place`] needs to refit `view`'s blob from
-/// `rays`: exact, since it traces every hit of the rays once (a few
-/// percent of a refit's time: 1 ms against 39 for the conference room's
-/// 768 rays, docs/results.md).
+/// `rays`: exact, since it traces every hit of the rays once, a small part
+/// of a refit's time (docs/results.md, "Refit at run time").
 #[must_use]
 pub fn scratch_len(view: &BvhView<'_>, rays: &[Ray]) -> usize {
     let mut hits = 0usize;

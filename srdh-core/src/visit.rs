@@ -34,8 +34,8 @@
 //!
 //! The wide traversal, which every blob is traced with, keeps its own loop
 //! (`wide/traversal.rs`): its nodes, stack and counts are another shape, and
-//! a visitor there cost the unfiltered loop (docs/results.md, "One binary
-//! traversal").
+//! a visitor there cost the unfiltered loop (docs/decisions.md, *One binary
+//! traversal*).
 
 use crate::geometry::PreparedRay;
 use crate::instance::{Instance, TopLevelView};

@@ -87,8 +87,8 @@ pub struct Stages {
 /// The SRDH stage's and all preprocessing's time over the SAH build's, each
 /// ratio taken within one round (its SAH build, training render, all-hits
 /// trace and SRDH stage timed one after another), over
-/// [`BenchConfig::stage_rounds`] rounds: single rounds scatter by ±25% on a
-/// shared machine, and a ratio of two stages run side by side cancels the
+/// [`BenchConfig::stage_rounds`] rounds: single rounds scatter widely on a
+/// shared machine (docs/results.md, "How the table was measured"), and a ratio of two stages run side by side cancels the
 /// drift a round sees.
 #[derive(Clone, Copy, Debug, Default, Serialize)]
 pub struct StageRatios {

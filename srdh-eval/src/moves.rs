@@ -352,7 +352,8 @@ impl Trained {
 /// at `4·res` (odd multiples of 1/(8·res) against even ones), so the
 /// choice is made on rays neither the refits nor the test have. Four times
 /// the pre-render's rays: on fewer (its odd rows and columns alone), the
-/// choice follows noise where the candidates' costs are close.
+/// choice follows noise where the candidates' costs are close
+/// (docs/decisions.md, *Select on the whole render*).
 fn choosing_rays(scene: &Scene, sah: &Bvh, res: u32, seed: u64) -> Vec<Ray> {
     shadow_rays(scene, &sah.view(), res.saturating_mul(2), seed)
 }

@@ -1,8 +1,8 @@
 //! How much a method's gain depends on the draw of its training set: the
 //! comparison of [`run_bench`] repeated with pre-renders of several sizes,
 //! each a different sample of pixels, against the same test rays. A single
-//! 16×16 set can land far from its neighbours (crytek_sponza's srdh-all
-//! scatters over 10.9 points between 12×12 and 20×20), so a claim about a
+//! 16×16 set can land far from its neighbours (docs/results.md, "Stability
+//! across training sets"), so a claim about a
 //! method is a claim about the mean and the spread of such sets.
 
 use crate::bench::{run_bench, BenchConfig, BenchError, Progress, Spread};

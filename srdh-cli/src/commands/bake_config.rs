@@ -15,7 +15,7 @@ use srdh_build::wide::{WideOpening, WideOrder};
 use srdh_core::Kernel;
 
 /// The help heading of the research switches in `--help-experimental`.
-const EXPERIMENTAL: &str = "Experimental (research switches: each measured in docs/results.md)";
+const EXPERIMENTAL: &str = "Experimental (research switches: each measured in docs/decisions.md)";
 
 /// The research switches of the SRDH build, shared by `bake` (hidden
 /// there), `bench` and `stability`; each unset one keeps the preset's (or,

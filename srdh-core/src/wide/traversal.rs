@@ -105,8 +105,8 @@ fn leaf_hits<C: WideCounter>(triangles: &[Triangle], leaf: u32, ray: &PreparedRa
 
 /// [`traverse`] in which a hit ends the ray only when `accept(triangle
 /// index, hit)` says so: the filtered traversal's twin of the hot loop, so
-/// that the unfiltered loop compiles as it did (docs/results.md,
-/// "Occlusion filters"); the tests hold the two to the same answers and
+/// that the unfiltered loop compiles as it did (docs/decisions.md,
+/// *Filtered twins*); the tests hold the two to the same answers and
 /// counts.
 #[inline(always)]
 pub(crate) fn traverse_filtered<C: WideCounter>(
