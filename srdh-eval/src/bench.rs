@@ -12,7 +12,7 @@ use srdh_build::kernels::oracle_stats;
 use srdh_build::raygen::shadow_rays;
 use srdh_build::sah::{build_sah, BuildError};
 use srdh_build::scene::Scene;
-use srdh_build::srdh::{KernelSet, SrdhConfig, TopKernels};
+use srdh_build::srdh::{KernelSet, SrdhConfig, TopChoice, TopKernels};
 use srdh_build::tree::Bvh;
 use srdh_core::{occluded, occluded_counted_with_order, Kernel, Ray, TraversalStats};
 use std::borrow::Cow;
@@ -134,64 +134,102 @@ impl Spread {
     }
 }
 
-/// The hit price exponent each SRDH build kept (see
-/// [`srdh_build::srdh::build_srdh_reported`]).
-#[derive(Clone, Copy, Debug, Default, Serialize)]
-pub struct KeptHitExponents {
-    /// `srdh-lr`.
-    pub srdh_lr: f64,
-    /// `srdh-all`.
-    pub srdh_all: f64,
-    /// `srdh-perfect`, when it was built.
-    pub srdh_perfect: Option<f64>,
-}
-
-/// The axis the direction kernels of each SRDH build's kept top were priced
-/// on: `"split"` or `"any"` (see [`srdh_build::srdh::KernelAxes`]; `srdh-lr` has
-/// no direction kernels).
-#[derive(Clone, Copy, Debug, Default, Serialize)]
-pub struct KeptKernelAxes {
-    /// `srdh-all`.
-    pub srdh_all: &'static str,
-    /// `srdh-perfect`, when it was built.
-    pub srdh_perfect: Option<&'static str>,
-}
-
-/// The estimate each SRDH build's kept top chose its first levels by:
-/// `"one-level"` or `"two-level"` (see
-/// [`srdh_build::srdh::SrdhConfig::two_level_levels`]).
-#[derive(Clone, Copy, Debug, Default, Serialize)]
-pub struct KeptEstimates {
-    /// `srdh-lr`.
-    pub srdh_lr: &'static str,
-    /// `srdh-all`.
-    pub srdh_all: &'static str,
-    /// `srdh-perfect`, when it was built.
-    pub srdh_perfect: Option<&'static str>,
-}
-
-/// The kernel set each SRDH build with the `all` kernels kept its tree
-/// shaped with, `"all"` or `"lr"`, when both were tried
-/// ([`srdh_build::srdh::TopKernels::Both`]).
-#[derive(Clone, Copy, Debug, Default, Serialize)]
-pub struct KeptShapings {
-    /// `srdh-all`.
-    pub srdh_all: &'static str,
-    /// `srdh-perfect`, when it was built.
-    pub srdh_perfect: Option<&'static str>,
-}
-
-/// Whether each SRDH build kept the SAH tree with kernels chosen from its
-/// rays, which they found cheaper than the restructured tree (see
+/// What one SRDH build of the comparison kept: its provenance, one record
+/// per method (see [`srdh_build::srdh::build_srdh_reported`] and
 /// [`srdh_build::bake::srdh_stage`]).
-#[derive(Clone, Copy, Debug, Default, Serialize)]
-pub struct KeptSahTree {
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SrdhKept {
+    /// The hit price exponent of the kept top.
+    pub hit_exponent: f64,
+    /// The axis the kept top's direction kernels were priced on, `"split"`
+    /// or `"any"` (see [`srdh_build::srdh::KernelAxes`]); `None` for
+    /// `srdh-lr`, which has no direction kernels.
+    pub kernel_axes: Option<&'static str>,
+    /// The estimate the kept top chose its first levels by, `"one-level"`
+    /// or `"two-level"` (see [`SrdhConfig::two_level_levels`]); `None` where
+    /// only one-level tops were shaped.
+    pub estimate: Option<&'static str>,
+    /// The kernel set the kept tree was shaped with, `"all"` or `"lr"`,
+    /// when both were tried ([`TopKernels::Both`]); `None` otherwise, and
+    /// for `srdh-lr`.
+    pub shaped_with: Option<&'static str>,
+    /// Whether the build kept the SAH tree with kernels chosen from its
+    /// rays, which found it cheaper than the restructured tree.
+    pub sah_tree: bool,
+}
+
+impl SrdhKept {
+    /// The record of the build that made `choice` with `config`'s settings.
+    fn of(choice: &TopChoice, set: KernelSet, config: &SrdhConfig) -> SrdhKept {
+        let direction_kernels = set == KernelSet::All;
+        SrdhKept {
+            hit_exponent: choice.kept.hit_exponent,
+            kernel_axes: direction_kernels.then(|| choice.kernel_axes_name()),
+            estimate: (config.two_level_levels > 0).then(|| choice.estimate_name()),
+            shaped_with: (direction_kernels && config.top_kernels == TopKernels::Both)
+                .then(|| choice.shaped_with.name()),
+            sah_tree: choice.kept_sah_tree,
+        }
+    }
+}
+
+/// The provenance of each SRDH build of the comparison. In JSON it is the
+/// report's `hit_exponents_kept`, `kernel_axes_kept`, `estimates_kept`
+/// (`null` where only one-level tops were shaped), `shapings_kept` (`null`
+/// unless both kernel sets shaped a tree) and `sah_tree_kept`, each keyed by
+/// method (`srdh_perfect` `null` when it was not built).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Kept {
     /// `srdh-lr`.
-    pub srdh_lr: bool,
+    pub srdh_lr: SrdhKept,
     /// `srdh-all`.
-    pub srdh_all: bool,
+    pub srdh_all: SrdhKept,
     /// `srdh-perfect`, when it was built.
-    pub srdh_perfect: Option<bool>,
+    pub srdh_perfect: Option<SrdhKept>,
+}
+
+impl Serialize for Kept {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        /// One field of the records, keyed by method; `srdh_lr` left out
+        /// where that build has no such field.
+        #[derive(Serialize)]
+        struct ByMethod<T> {
+            #[serde(skip_serializing_if = "Option::is_none")]
+            srdh_lr: Option<T>,
+            srdh_all: T,
+            srdh_perfect: Option<T>,
+        }
+        let (lr, all, perfect) = (&self.srdh_lr, &self.srdh_all, self.srdh_perfect.as_ref());
+        let field = |get: &dyn Fn(&SrdhKept) -> Option<&'static str>| {
+            get(all).map(|a| ByMethod {
+                srdh_lr: get(lr),
+                srdh_all: a,
+                srdh_perfect: perfect.and_then(get),
+            })
+        };
+        let mut map = serializer.serialize_map(Some(5))?;
+        map.serialize_entry(
+            "hit_exponents_kept",
+            &ByMethod {
+                srdh_lr: Some(lr.hit_exponent),
+                srdh_all: all.hit_exponent,
+                srdh_perfect: perfect.map(|p| p.hit_exponent),
+            },
+        )?;
+        map.serialize_entry("kernel_axes_kept", &field(&|k| k.kernel_axes))?;
+        map.serialize_entry("estimates_kept", &field(&|k| k.estimate))?;
+        map.serialize_entry("shapings_kept", &field(&|k| k.shaped_with))?;
+        map.serialize_entry(
+            "sah_tree_kept",
+            &ByMethod {
+                srdh_lr: Some(lr.sah_tree),
+                srdh_all: all.sah_tree,
+                srdh_perfect: perfect.map(|p| p.sah_tree),
+            },
+        )?;
+        map.end()
+    }
 }
 
 /// One method's results on the test rays.
@@ -241,18 +279,9 @@ pub struct BenchReport {
     pub stages: Stages,
     /// The stage ratios over every round.
     pub stage_ratios: StageRatios,
-    /// The hit price each SRDH build kept.
-    pub hit_exponents_kept: KeptHitExponents,
-    /// The kernel axes each SRDH build with direction kernels kept.
-    pub kernel_axes_kept: KeptKernelAxes,
-    /// The estimate each SRDH build's kept top was shaped by; `None` where
-    /// only one-level tops were shaped (`two_level_levels` 0).
-    pub estimates_kept: Option<KeptEstimates>,
-    /// The kernel set each SRDH build with the `all` kernels was shaped
-    /// with; `None` unless both were tried.
-    pub shapings_kept: Option<KeptShapings>,
-    /// Which SRDH builds kept the SAH tree.
-    pub sah_tree_kept: KeptSahTree,
+    /// What each SRDH build kept.
+    #[serde(flatten)]
+    pub kept: Kept,
 }
 
 impl BenchReport {
@@ -421,11 +450,7 @@ pub fn run_bench(
         bvh: ordered,
         build_s: preprocessing + ordered_s,
     });
-    let mut kept = KeptHitExponents::default();
-    let mut kept_axes = KeptKernelAxes::default();
-    let mut kept_estimates = KeptEstimates::default();
-    let mut kept_shapings = KeptShapings::default();
-    let mut kept_sah_tree = KeptSahTree::default();
+    let mut kept = Kept::default();
     let srdh = |rays: &[Ray], hits: &AllHits, set: KernelSet| {
         srdh_stage(&scene.triangles, &sah, rays, hits, &bake(set))
             .map(|(bvh, choice)| (finished(bvh, rays, set), choice))
@@ -434,9 +459,7 @@ pub fn run_bench(
     let (lr, srdh_lr_s) = timed(|| srdh(&train, &hits, KernelSet::Lr));
     stages.srdh_lr_s = srdh_lr_s;
     let (lr, choice) = lr?;
-    kept.srdh_lr = choice.kept.hit_exponent;
-    kept_sah_tree.srdh_lr = choice.kept_sah_tree;
-    kept_estimates.srdh_lr = choice.estimate_name();
+    kept.srdh_lr = SrdhKept::of(&choice, KernelSet::Lr, &config.srdh);
     candidates.push(Candidate {
         name: "srdh-lr",
         bvh: lr,
@@ -446,11 +469,7 @@ pub fn run_bench(
     let (all, srdh_all_s) = timed(|| srdh(&train, &hits, KernelSet::All));
     stages.srdh_all_s = srdh_all_s;
     let (all, choice) = all?;
-    kept.srdh_all = choice.kept.hit_exponent;
-    kept_axes.srdh_all = choice.kernel_axes_name();
-    kept_estimates.srdh_all = choice.estimate_name();
-    kept_shapings.srdh_all = choice.shaped_with.name();
-    kept_sah_tree.srdh_all = choice.kept_sah_tree;
+    kept.srdh_all = SrdhKept::of(&choice, KernelSet::All, &config.srdh);
     candidates.push(Candidate {
         name: "srdh-all",
         bvh: all,
@@ -487,11 +506,7 @@ pub fn run_bench(
         let (test_hits, test_hits_s) = timed(|| AllHits::trace(&sah, &test_rays));
         let (perfect, perfect_s) = timed(|| srdh(&test_rays, &test_hits, KernelSet::All));
         let (perfect, choice) = perfect?;
-        kept.srdh_perfect = Some(choice.kept.hit_exponent);
-        kept_axes.srdh_perfect = Some(choice.kernel_axes_name());
-        kept_estimates.srdh_perfect = Some(choice.estimate_name());
-        kept_shapings.srdh_perfect = Some(choice.shaped_with.name());
-        kept_sah_tree.srdh_perfect = Some(choice.kept_sah_tree);
+        kept.srdh_perfect = Some(SrdhKept::of(&choice, KernelSet::All, &config.srdh));
         candidates.push(Candidate {
             name: "srdh-perfect",
             bvh: perfect,
@@ -562,11 +577,7 @@ pub fn run_bench(
         methods,
         stages,
         stage_ratios,
-        hit_exponents_kept: kept,
-        kernel_axes_kept: kept_axes,
-        estimates_kept: (config.srdh.two_level_levels > 0).then_some(kept_estimates),
-        shapings_kept: (config.srdh.top_kernels == TopKernels::Both).then_some(kept_shapings),
-        sah_tree_kept: kept_sah_tree,
+        kept,
     })
 }
 

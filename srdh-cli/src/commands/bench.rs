@@ -2,7 +2,7 @@
 
 use crate::output::outln;
 use indicatif::{ProgressBar, ProgressStyle};
-use srdh_eval::bench::{run_bench, BenchConfig, BenchReport, Progress};
+use srdh_eval::bench::{run_bench, BenchConfig, BenchReport, Progress, SrdhKept};
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -33,11 +33,8 @@ pub struct Args {
     /// Also draw cost per ray against preprocessing time, per method, as an SVG here.
     #[arg(long, value_name = "SVG")]
     chart: Option<PathBuf>,
-    /// Also write the report as JSON here (a file is replaced atomically,
-    /// a symbolic link's target is, a character device or FIFO is written
-    /// into; never an input).
-    #[arg(long)]
-    json: Option<PathBuf>,
+    #[command(flatten)]
+    report: super::ReportArgs,
     #[command(flatten)]
     eval: super::EvalArgs,
 }
@@ -76,9 +73,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         super::check_input(path)?;
     }
     inputs.extend(args.eval.test_rays.iter().chain(&args.train_rays).cloned());
-    for path in args.json.iter().chain(&args.chart) {
-        super::check_output(path, &inputs.iter().map(PathBuf::as_path).collect::<Vec<_>>())?;
-    }
+    args.report.check(args.chart.as_deref(), &inputs)?;
     let scene = args.scene.load()?;
     let name = args.scene.name();
     let train_rays = match &args.train_rays {
@@ -102,12 +97,8 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         None => TrainedOn::PreRender(args.train_res),
     };
     print_report(&report, &trained_on)?;
-    if let Some(path) = &args.json {
-        super::write_json(path, &report)?;
-    }
-    if let Some(path) = &args.chart {
-        super::chart::write_chart(&report, path)?;
-    }
+    args.report
+        .write(&report, args.chart.as_deref(), super::chart::write_chart)?;
     Ok(())
 }
 
@@ -207,39 +198,33 @@ pub fn print_report(report: &BenchReport, trained_on: &TrainedOn<'_>) -> anyhow:
             ratios.rounds, stage.median, stage.min, stage.max, all.median, all.min, all.max
         );
     }
-    let kept = &report.hit_exponents_kept;
-    let axes = &report.kernel_axes_kept;
+    let kept = &report.kept;
+    let (lr, all, perfect_kept) = (&kept.srdh_lr, &kept.srdh_all, kept.srdh_perfect.as_ref());
+    let axis = |k: &SrdhKept| k.kernel_axes.unwrap_or("split");
     outln!(
         "hit exponent kept: srdh-lr {}, srdh-all {} ({} axis){}",
-        kept.srdh_lr,
-        kept.srdh_all,
-        axes.srdh_all,
-        perfect(
-            kept.srdh_perfect
-                .zip(axes.srdh_perfect)
-                .map(|(e, a)| format!("{e} ({a} axis)"))
-        )
+        lr.hit_exponent,
+        all.hit_exponent,
+        axis(all),
+        perfect(perfect_kept.map(|p| format!("{} ({} axis)", p.hit_exponent, axis(p))))
     );
-    if let Some(kept) = &report.estimates_kept {
+    if let Some(estimate) = all.estimate {
         outln!(
-            "estimate kept: srdh-lr {}, srdh-all {}{}",
-            kept.srdh_lr,
-            kept.srdh_all,
-            perfect(kept.srdh_perfect)
+            "estimate kept: srdh-lr {}, srdh-all {estimate}{}",
+            lr.estimate.unwrap_or("one-level"),
+            perfect(perfect_kept.and_then(|p| p.estimate))
         );
     }
-    if let Some(kept) = &report.shapings_kept {
+    if let Some(shaped_with) = all.shaped_with {
         outln!(
-            "shaped with: srdh-all {}{}",
-            kept.srdh_all,
-            perfect(kept.srdh_perfect)
+            "shaped with: srdh-all {shaped_with}{}",
+            perfect(perfect_kept.and_then(|p| p.shaped_with))
         );
     }
-    let kept = &report.sah_tree_kept;
     let kept_sah_tree: Vec<&str> = [
-        ("srdh-lr", kept.srdh_lr),
-        ("srdh-all", kept.srdh_all),
-        ("srdh-perfect", kept.srdh_perfect.unwrap_or(false)),
+        ("srdh-lr", lr.sah_tree),
+        ("srdh-all", all.sah_tree),
+        ("srdh-perfect", perfect_kept.is_some_and(|p| p.sah_tree)),
     ]
     .iter()
     .filter_map(|&(name, kept)| kept.then_some(name))

@@ -261,6 +261,45 @@ pub fn write_text(path: &Path, text: &str) -> anyhow::Result<()> {
         .with_context(|| format!("cannot write {}", path.display()))
 }
 
+/// Where `bench` and `stability` also write their report.
+#[derive(clap::Args)]
+pub struct ReportArgs {
+    /// Also write the report as JSON here (a file is replaced atomically,
+    /// a symbolic link's target is, a character device or FIFO is written
+    /// into; never an input).
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+}
+
+impl ReportArgs {
+    /// Refuse the JSON file or `chart` where either cannot be written or is
+    /// one of `inputs`, before any work.
+    pub fn check(&self, chart: Option<&Path>, inputs: &[PathBuf]) -> anyhow::Result<()> {
+        let inputs: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
+        for path in self.json.as_deref().into_iter().chain(chart) {
+            check_output(path, &inputs)?;
+        }
+        Ok(())
+    }
+
+    /// Write `report` as JSON where asked, then draw it to `chart` where
+    /// given.
+    pub fn write<T: serde::Serialize>(
+        &self,
+        report: &T,
+        chart: Option<&Path>,
+        draw: impl FnOnce(&T, &Path) -> anyhow::Result<()>,
+    ) -> anyhow::Result<()> {
+        if let Some(path) = &self.json {
+            write_json(path, report)?;
+        }
+        if let Some(path) = chart {
+            draw(report, path)?;
+        }
+        Ok(())
+    }
+}
+
 /// What `bench` and `stability` evaluate with: the test rays (rendered, or
 /// read from a file), the kernel re-choice and the build parameters.
 #[derive(clap::Args)]

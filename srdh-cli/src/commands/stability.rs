@@ -58,11 +58,8 @@ pub struct Args {
     /// `--predict`: measured against predicted cost, every scene on one chart).
     #[arg(long, value_name = "SVG")]
     chart: Option<PathBuf>,
-    /// Also write the report as JSON here (a file is replaced atomically,
-    /// a symbolic link's target is, a character device or FIFO is written
-    /// into; never an input).
-    #[arg(long)]
-    json: Option<PathBuf>,
+    #[command(flatten)]
+    report: super::ReportArgs,
     #[command(flatten)]
     eval: super::EvalArgs,
 }
@@ -84,9 +81,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         inputs.extend(scene.files()?);
     }
     inputs.extend(args.eval.test_rays.iter().cloned());
-    for path in args.json.iter().chain(&args.chart) {
-        super::check_output(path, &inputs.iter().map(PathBuf::as_path).collect::<Vec<_>>())?;
-    }
+    args.report.check(args.chart.as_deref(), &inputs)?;
     if args.predict {
         let scenes: Vec<&super::SceneArg> = std::iter::once(&args.scene).chain(&more).collect();
         return run_prediction_suite(args, &scenes);
@@ -103,12 +98,11 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let config = args.eval.config(scene.lights.len())?;
     let report = run_stability(&scene, &name, &config, train_res, &mut Spinner::new())?;
     print_report(&report)?;
-    if let Some(path) = &args.json {
-        super::write_json(path, &report)?;
-    }
-    if let Some(path) = &args.chart {
-        super::chart::write_stability_chart(&report, path)?;
-    }
+    args.report.write(
+        &report,
+        args.chart.as_deref(),
+        super::chart::write_stability_chart,
+    )?;
     Ok(())
 }
 
@@ -169,12 +163,8 @@ fn run_moves_suite(args: &Args, scene: &Scene, name: &str) -> anyhow::Result<()>
     };
     let report = run_moves(scene, name, &config, &mut Spinner::new())?;
     print_moves(&report, &config)?;
-    if let Some(path) = &args.json {
-        super::write_json(path, &report)?;
-    }
-    if let Some(path) = &args.chart {
-        super::chart::write_moves_chart(&report, path)?;
-    }
+    args.report
+        .write(&report, args.chart.as_deref(), super::chart::write_moves_chart)?;
     Ok(())
 }
 
@@ -255,12 +245,11 @@ fn run_prediction_suite(args: &Args, scenes: &[&super::SceneArg]) -> anyhow::Res
     }
     let report = PredictionReport::new(results);
     print_prediction(&report, &config)?;
-    if let Some(path) = &args.json {
-        super::write_json(path, &report)?;
-    }
-    if let Some(path) = &args.chart {
-        super::chart::write_prediction_chart(&report, path)?;
-    }
+    args.report.write(
+        &report,
+        args.chart.as_deref(),
+        super::chart::write_prediction_chart,
+    )?;
     Ok(())
 }
 
