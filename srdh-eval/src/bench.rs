@@ -455,21 +455,21 @@ pub fn run_bench(
         srdh_stage(&scene.triangles, &sah, rays, hits, &bake(set))
             .map(|(bvh, choice)| (finished(bvh, rays, set), choice))
     };
-    progress.stage("SRDH build (lr kernels)");
-    let (lr, srdh_lr_s) = timed(|| srdh(&train, &hits, KernelSet::Lr));
-    stages.srdh_lr_s = srdh_lr_s;
-    let (lr, choice) = lr?;
-    kept.srdh_lr = SrdhKept::of(&choice, KernelSet::Lr, &config.srdh);
+    // One SRDH build on the training rays: its tree, seconds and record.
+    let mut trained = |set: KernelSet, stage: &str| {
+        progress.stage(stage);
+        let (built, seconds) = timed(|| srdh(&train, &hits, set));
+        built.map(|(bvh, choice)| (bvh, seconds, SrdhKept::of(&choice, set, &config.srdh)))
+    };
+    let (lr, srdh_lr_s, lr_kept) = trained(KernelSet::Lr, "SRDH build (lr kernels)")?;
+    (stages.srdh_lr_s, kept.srdh_lr) = (srdh_lr_s, lr_kept);
     candidates.push(Candidate {
         name: "srdh-lr",
         bvh: lr,
         build_s: preprocessing + srdh_lr_s,
     });
-    progress.stage("SRDH build (all kernels)");
-    let (all, srdh_all_s) = timed(|| srdh(&train, &hits, KernelSet::All));
-    stages.srdh_all_s = srdh_all_s;
-    let (all, choice) = all?;
-    kept.srdh_all = SrdhKept::of(&choice, KernelSet::All, &config.srdh);
+    let (all, srdh_all_s, all_kept) = trained(KernelSet::All, "SRDH build (all kernels)")?;
+    (stages.srdh_all_s, kept.srdh_all) = (srdh_all_s, all_kept);
     candidates.push(Candidate {
         name: "srdh-all",
         bvh: all,
