@@ -3,8 +3,6 @@
 //! buffers, bad header fields), plus hand-made invalid trees, each rejected
 //! with its specific error.
 
-mod support;
-
 use srdh_build::blob::{encode_blob, BlobBytes};
 use srdh_build::sah::{build_sah, SahConfig};
 use srdh_build::tree::Bvh;
@@ -13,7 +11,7 @@ use srdh_core::{
     occluded, occluded_brute_force, occluded_counted, occluded_counted_wide, Axis, BlobError, BvhView,
     Kernel, Node, Ray, TreeError, Triangle, WideNode, WideTreeError, MAX_DEPTH,
 };
-use support::{assert_agree, build, chain, layout, random_ray, random_soup, Rng};
+use srdh_tests::{assert_agree, build, chain, layout, random_ray, random_soup, Rng};
 
 fn aligned(bytes: &[u8]) -> BlobBytes {
     let mut blob = BlobBytes::with_capacity(bytes.len());

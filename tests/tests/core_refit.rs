@@ -8,8 +8,6 @@
 //! one leaf and leaves too big for one wide slot; and on a shared scene when
 //! `../shared` is present.
 
-mod support;
-
 use srdh_build::bake::{bake, BakeConfig, Method};
 use srdh_build::blob::{encode_blob, BlobBytes};
 use srdh_build::raygen::shadow_rays;
@@ -22,7 +20,7 @@ use srdh_core::refit::{refit_in_place, scratch_len, RefitError, RefitKernels, Re
 use srdh_core::{occluded, occluded_brute_force, BvhView, Ray};
 use srdh_eval::moves::cases;
 use srdh_eval::procedural::city;
-use support::{random_ray, Rng};
+use srdh_tests::{random_ray, Rng};
 
 /// The library's refit of `blob` on `rays`, keeping the wide shape:
 /// loaded, refitted, encoded; and its default refit's tree.

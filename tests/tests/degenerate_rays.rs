@@ -4,14 +4,12 @@
 //! answer otherwise), nothing panics, and the counted traversal stays within
 //! the tree.
 
-mod support;
-
 use srdh_build::sah::{build_sah, SahConfig};
 use srdh_core::{
     occluded, occluded_batch, occluded_brute_force, occluded_counted, occluded_reference,
     BatchLengthMismatch, BvhView, PreparedRay, Ray, TraversalStats, Triangle,
 };
-use support::{assert_agree, build, random_ray, random_soup, Rng};
+use srdh_tests::{assert_agree, build, random_ray, random_soup, Rng};
 
 const SPECIAL: [f32; 16] = [
     0.0,

@@ -2,14 +2,12 @@
 //! the same triangles and against the recursive reference, on random soups
 //! and random (often nasty) rays. Any-hit is a boolean: agreement is exact.
 
-mod support;
-
 use proptest::prelude::*;
 use proptest::strategy::ValueTree;
 use proptest::test_runner::{Config, FileFailurePersistence, TestRunner};
 use srdh_build::sah::SahConfig;
 use srdh_core::{occluded_batch, occluded_brute_force, Kernel, Ray, Triangle, MAX_DEPTH};
-use support::{assert_agree, build, levels_needed};
+use srdh_tests::{assert_agree, build, levels_needed};
 
 /// A point in `[-1, 1]³` (scaled and shifted later).
 fn unit_point() -> impl Strategy<Value = [f32; 3]> {

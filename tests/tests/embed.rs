@@ -4,14 +4,12 @@
 
 #[path = "../embedded_scene.rs"]
 mod embedded_scene;
-mod support;
-
 use embedded_scene::embedded_blob_name;
 use srdh_build::blob::{encode_blob, BlobBytes};
 use srdh_build::raygen::shadow_rays;
 use srdh_core::blob::BLOB_ALIGN;
 use srdh_core::{BlobError, BvhView};
-use support::{assert_agree, random_ray, Rng};
+use srdh_tests::{assert_agree, random_ray, Rng};
 
 static CITY: &[u8] = srdh_core::include_blob!(concat!(env!("OUT_DIR"), "/", embedded_blob_name!()));
 

@@ -4,12 +4,10 @@
 //! watertight f32 test may legitimately differ from exact arithmetic: such
 //! rays are counted, not checked.
 
-mod support;
-
 use srdh_build::sah::SahConfig;
 use srdh_core::{occluded, occluded_brute_force, Ray, Triangle};
 use srdh_fuzz_logic::exact::{segment_meets_soup, segment_meets_triangle, Exact};
-use support::{assert_agree, build, Rng};
+use srdh_tests::{assert_agree, build, Rng};
 
 const MAX: f32 = f32::MAX;
 

@@ -6,8 +6,6 @@
 //! independent computation. On procedural scenes, and on every shared
 //! scene's `eval256.rays` when `../shared` is present.
 
-mod support;
-
 use rayon::prelude::*;
 use srdh_build::allhits::AllHits;
 use srdh_build::bake::{bake_timed, bake_with_rays, bake_with_rays_filtered, BakeConfig, Method};
@@ -22,8 +20,8 @@ use srdh_core::{
     occluded_filtered_batch, BvhView, Hit, PreparedRay, Ray, Triangle,
 };
 use srdh_eval::procedural::city;
-use support::f64v::{cross, dot, sub};
-use support::{build, random_ray, random_soup, Rng};
+use srdh_tests::f64v::{cross, dot, sub};
+use srdh_tests::{build, random_ray, random_soup, Rng};
 
 /// The synthetic alpha mask of these tests: a hashed half of the ids.
 fn kept(primitive: u32) -> bool {

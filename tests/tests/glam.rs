@@ -2,13 +2,11 @@
 //! meshes made from glam types (through srdh-core's re-export) are what
 //! the same values as arrays make.
 
-mod support;
-
 use srdh_build::blob::encode_blob;
 use srdh_build::{bake_indexed, indexed_triangles, BakeConfig, IndexError};
 use srdh_core::glam::{uvec3, vec3, Affine3A, Mat4, Quat, UVec3, Vec3};
 use srdh_core::{Instance, InstanceError, Ray, Triangle};
-use support::Rng;
+use srdh_tests::Rng;
 
 fn random_vec3(rng: &mut Rng, scale: f32) -> Vec3 {
     vec3(rng.unit() - 0.5, rng.unit() - 0.5, rng.unit() - 0.5) * scale

@@ -4,11 +4,9 @@
 //! match brute force and an independent integer oracle; closed meshes must be
 //! watertight.
 
-mod support;
-
 use srdh_build::sah::SahConfig;
 use srdh_core::{occluded, Kernel, PreparedRay, Ray, Triangle};
-use support::{assert_agree, build, Rng};
+use srdh_tests::{assert_agree, build, Rng};
 
 /// `x` as an integer number of halves; panics if `x` is not a small multiple
 /// of 1/2 (the oracle is exact only on such values).

@@ -10,8 +10,6 @@
 //! exactly, and brute force over the placed triangles on every ray that an
 //! `f64` test finds clear of rounding's reach.
 
-mod support;
-
 use srdh_build::instances::TopLevel;
 use srdh_build::sah::SahConfig;
 use srdh_build::tree::Bvh;
@@ -21,7 +19,7 @@ use srdh_core::{
     Triangle,
 };
 use srdh_eval::procedural::city;
-use support::{build, Rng};
+use srdh_tests::{build, Rng};
 
 /// `triangle` placed by `m` (3×4 row-major) in `f32`, as a world-space
 /// mesh would hold it.
@@ -117,7 +115,7 @@ fn exact_transforms_answer_as_brute_force_over_the_placed_triangles() {
     let meshes = [
         snapped(&city(500, 1).triangles),
         snapped(&city(300, 2).triangles),
-        snapped(&support::random_soup(&mut rng, 300, 20.0)),
+        snapped(&srdh_tests::random_soup(&mut rng, 300, 20.0)),
     ];
     let trees: Vec<Bvh> = meshes.iter().enumerate().map(|(k, m)| prototype(m, k)).collect();
     let views: Vec<BvhView<'_>> = trees.iter().map(Bvh::view).collect();

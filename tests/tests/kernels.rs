@@ -2,14 +2,12 @@
 //! which children are visited, so they change the cost of a query and never
 //! its answer. And each kernel's order, checked on a hand-built tree.
 
-mod support;
-
 use srdh_build::sah::SahConfig;
 use srdh_core::{
     occluded, occluded_counted, occluded_reference, Axis, BvhView, Kernel, Node, Ray, TraversalStats,
     Triangle,
 };
-use support::{assert_agree, build, random_ray, random_soup, Rng};
+use srdh_tests::{assert_agree, build, random_ray, random_soup, Rng};
 
 #[test]
 fn random_kernel_bits_never_change_an_answer() {
@@ -170,8 +168,8 @@ fn kernel_order_applies_at_every_level() {
     let hit = Triangle::new([0.0, 0.0, 0.5], [1.0, 0.0, 0.5], [0.0, 1.0, 0.5]);
     let miss = Triangle::new([0.9, 0.9, 0.1], [1.0, 0.9, 0.1], [0.9, 1.0, 0.1]);
     for (kernel, first_is_inner) in [(Kernel::LeftFirst, true), (Kernel::RightFirst, false)] {
-        let shape = support::chain(depth - 1, true, kernel);
-        let nodes = support::layout(&shape, [0.0; 3], [1.0; 3]);
+        let shape = srdh_tests::chain(depth - 1, true, kernel);
+        let nodes = srdh_tests::layout(&shape, [0.0; 3], [1.0; 3]);
         let mut triangles = vec![miss; depth];
         triangles[0] = hit;
         let view = BvhView::new(&nodes, &triangles).unwrap();

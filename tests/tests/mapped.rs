@@ -4,16 +4,14 @@
 //! refits a copy, without writing the file; every kind of bad file is a
 //! typed error naming the path.
 
-mod support;
-
 use srdh_build::blob::{read_blob, write_blob};
 use srdh_build::sah::SahConfig;
 use srdh_core::blob::{BLOB_ALIGN, HEADER_LEN};
 use srdh_core::refit::{refit_in_place, scratch_len, RefitError, RefitOptions};
 use srdh_core::{BlobError, BvhView, MapError, MappedBvh, Ray};
+use srdh_tests::{assert_agree, build, random_ray, random_soup, Rng};
 use std::io::ErrorKind;
 use std::path::Path;
-use support::{assert_agree, build, random_ray, random_soup, Rng};
 
 /// A blob of `count` random triangles written by srdh-build into `dir`, and
 /// its triangles.

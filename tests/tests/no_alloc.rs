@@ -3,18 +3,16 @@
 //! `occluded_counted`, `occluded_counted_wide`, `occluded_batch`, `occluded_reference`,
 //! `occluded_filtered` and `occluded_filtered_batch` over thousands of rays.
 
-mod support;
-
 use srdh_build::blob::encode_blob;
 use srdh_build::sah::SahConfig;
 use srdh_core::{
     occluded, occluded_batch, occluded_counted, occluded_counted_wide, occluded_filtered,
     occluded_filtered_batch, occluded_reference, BvhView, Hit, Kernel, Ray,
 };
+use srdh_tests::{build, random_ray, random_soup, Rng};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::hint::black_box;
-use support::{build, random_ray, random_soup, Rng};
 
 /// Counts the allocations made on a thread while that thread is counting
 /// (per thread, so the test harness's own threads do not interfere).

@@ -6,8 +6,6 @@
 //! bare-metal target `thumbv7em-none-eabihf` (Cortex-M4F, no OS), the
 //! consumer is also built for it, as a static library.
 
-mod support;
-
 use std::ffi::OsString;
 use std::path::PathBuf;
 use std::process::Command;
@@ -139,10 +137,10 @@ fn no_std_consumer_builds_links_and_answers() {
 
 #[cfg(all(target_os = "linux", target_env = "gnu"))]
 mod loaded {
-    use super::support::{build, random_ray, random_soup, Rng};
     use srdh_build::blob::{encode_blob, BlobBytes};
     use srdh_build::sah::SahConfig;
     use srdh_core::{occluded, Ray};
+    use srdh_tests::{build, random_ray, random_soup, Rng};
     use std::ffi::{c_char, c_int, c_void, CString};
     use std::os::unix::ffi::OsStrExt;
     use std::path::Path;

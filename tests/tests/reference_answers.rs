@@ -6,16 +6,14 @@
 //! `t = tmin` / `t = tmax` (Embree excludes `tmin`). Each mismatch is
 //! classified from f64 margins, and at most 1 in 10,000 rays may differ.
 
-mod support;
-
 use srdh_build::bake::{bake_timed, BakeConfig, Method};
 use srdh_build::blob::encode_blob;
 use srdh_build::rayfile::{read_occ, read_rays};
 use srdh_build::scene::Scene;
 use srdh_build::srdh::KernelSet;
 use srdh_core::{occluded_batch, BvhView, Ray, Triangle};
+use srdh_tests::f64v::{cross, dot, sub};
 use std::path::Path;
-use support::f64v::{cross, dot, sub};
 
 /// How far inside (+) or outside (−) triangle `tri` the ray's line passes,
 /// as the smallest barycentric coordinate, and the hit parameter; f64.

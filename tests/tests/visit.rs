@@ -3,8 +3,6 @@
 //! soups whose SAH trees carry random kernels; and the top level's walk
 //! against the instances' boxes.
 
-mod support;
-
 use srdh_build::closest::{closest_hit, closest_hit_brute_force, Hit};
 use srdh_build::sah::SahConfig;
 use srdh_core::visit::{
@@ -14,7 +12,7 @@ use srdh_core::{
     instance, occluded_brute_force, occluded_counted, occluded_counted_with_order, BvhView, Instance, Kernel,
     Node, PreparedRay, Ray, TopLevelView, TraversalStats, Triangle,
 };
-use support::{build, random_ray, random_soup, Rng};
+use srdh_tests::{build, random_ray, random_soup, Rng};
 
 /// Seeded soups, each as an SAH tree with a random kernel per node, and
 /// rays through them.
