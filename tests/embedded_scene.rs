@@ -4,7 +4,7 @@
 //! embedded blob is always of the current format and none is committed.
 
 use srdh_build::bake::{bake, BakeConfig};
-use srdh_build::sah::BuildError;
+use srdh_build::error::BuildError;
 use srdh_build::scene::Scene;
 use srdh_build::tree::Bvh;
 use srdh_eval::procedural::city;

@@ -16,7 +16,8 @@ use crate::bake::{finish_wide, ordered, srdh_stage, trained_stages, BakeConfig, 
 use crate::provenance::{of_bake, Training};
 use crate::raygen::shadow_rays;
 use crate::refit::{cost_per_ray, fixed_cost_per_ray, split_validation, with_fixed_order};
-use crate::sah::{build_sah, BuildError};
+use crate::error::{BuildError, ConfigError};
+use crate::sah::build_sah;
 use crate::scene::Scene;
 use crate::srdh::{KernelSet, TopChoice};
 use crate::tree::Bvh;
@@ -411,15 +412,17 @@ fn run(
             KeptTree::Sah(fixed_kernel)
         } else {
             // The trained candidates follow the SAH tree's order.
-            let trained = trained.into_iter().nth(chosen - 1).ok_or_else(|| {
-                BuildError::InvalidConfig(format!("auto kept candidate {chosen}, which it did not train"))
-            })?;
+            let trained = trained
+                .into_iter()
+                .nth(chosen - 1)
+                .ok_or(BuildError::AutoKeptUntrained { candidate: chosen })?;
             KeptTree::Trained(Box::new(trained), rays)
         };
         kept = Some((levels.len() - 1, tree));
     }
-    let (kept_level, tree) =
-        kept.ok_or_else(|| BuildError::InvalidConfig("auto was given no training set to try".to_owned()))?;
+    let (kept_level, tree) = kept.ok_or(ConfigError::NoTrainingSet {
+        setting: "auto's training ladder",
+    })?;
     Ok(Ran {
         levels,
         kept_level,

@@ -7,7 +7,8 @@ use crate::kernels::{choose_kernels, Costs};
 use crate::provenance::{of_bake, Training};
 use crate::raygen::shadow_rays;
 use crate::sah::build_sah;
-pub use crate::sah::BuildError;
+/// The build's errors, re-exported where they used to be defined.
+pub use crate::error::{BuildError, IndexError};
 use crate::scene::Scene;
 use crate::srdh::{
     build_srdh_reported, Fallback, HitExponents, KernelAxes, KernelSet, SrdhConfig, TopChoice, TopKernels,
@@ -434,19 +435,6 @@ pub fn bake_timed(scene: &Scene, config: &BakeConfig) -> Result<(Bvh, BakeTimes)
 /// A failed build.
 pub fn bake_with_rays(triangles: &[Triangle], rays: &[Ray], config: &BakeConfig) -> Result<Bvh, BuildError> {
     bake_with_rays_timed(triangles, rays, config).map(|(bvh, _)| bvh)
-}
-
-/// A triangle of an indexed mesh refers to a position the mesh does not
-/// have.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
-#[error("triangle {triangle} (0-based) refers to position {index}, and there are {positions}")]
-pub struct IndexError {
-    /// The triangle, in input order.
-    pub triangle: usize,
-    /// The index past the last position.
-    pub index: u32,
-    /// How many positions there are.
-    pub positions: usize,
 }
 
 /// The triangles of an indexed mesh, in `indices` order: triangle `i` has

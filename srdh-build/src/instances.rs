@@ -42,7 +42,8 @@
 //! ```
 
 use crate::kernels::{choose_orders, model_costs_of, Costs, Leaves};
-use crate::sah::{build_sah, BuildError, SahConfig};
+use crate::error::BuildError;
+use crate::sah::{build_sah, SahConfig};
 use crate::srdh::KernelSet;
 use crate::tree::Bvh;
 use rayon::prelude::*;

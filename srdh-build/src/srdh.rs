@@ -73,10 +73,15 @@
 //! the split position, accumulated in difference arrays.
 
 use crate::allhits::AllHits;
-use crate::sah::{
-    self, bounds_of, levels_needed, median_split, partition, Bin, Binning, Bins, BuildError, EarlierTree,
-    PairBins, Prim, SahConfig, PARALLEL_THRESHOLD,
+use crate::binning::{
+    self, bounds_of, levels_needed, median_split, partition, prims_of, Bin, Binning, Bins, PairBins, Prim,
+    PARALLEL_THRESHOLD,
 };
+use crate::earlier::EarlierTree;
+/// The settings conflict, re-exported where it used to be defined.
+pub use crate::error::ConfigConflict;
+use crate::error::{BuildError, ConfigError};
+use crate::sah::{self, SahConfig};
 use crate::tree::{doubled_area, leaf_order, Aabb, BuildNode, Bvh};
 use glam::Vec3A;
 use rayon::prelude::*;
@@ -485,10 +490,29 @@ impl SrdhConfig {
             return Err(ConfigConflict::TopKernelsWithLr);
         }
         if self.kernels == KernelSet::Lr && self.kernel_axes != KernelAxes::Split {
-            return Err(ConfigConflict::KernelAxesWithLr(self.kernel_axes));
+            return Err(ConfigConflict::KernelAxesWithLr(self.kernel_axes.name()));
         }
         if self.two_level_levels == 0 && self.two_level_tops != TwoLevelTops::BelowOne {
-            return Err(ConfigConflict::TwoLevelTopsWithoutLevels(self.two_level_tops));
+            return Err(ConfigConflict::TwoLevelTopsWithoutLevels(self.two_level_tops.name()));
+        }
+        Ok(())
+    }
+
+    /// Refuse a setting of the SRDH build's own out of its range (the
+    /// SAH settings are checked with the input).
+    fn check_values(&self) -> Result<(), ConfigError> {
+        if !(self.sah_weight.is_finite() && self.sah_weight >= 0.0) {
+            return Err(ConfigError::SahWeight(self.sah_weight));
+        }
+        if self.look_ahead.candidates == 0 {
+            return Err(ConfigError::LookAheadCandidates(self.look_ahead.candidates));
+        }
+        let share = self.look_ahead.min_ray_share;
+        if !(0.0..=1.0).contains(&share) {
+            return Err(ConfigError::LookAheadMinRayShare(share));
+        }
+        if let Some(&bad) = self.hit_exponents.as_slice().iter().find(|&&e| !(e > 0.0 && e <= 1.0)) {
+            return Err(ConfigError::HitExponent(bad));
         }
         Ok(())
     }
@@ -499,24 +523,6 @@ impl Default for SrdhConfig {
     fn default() -> Self {
         SrdhConfig::DEFAULT
     }
-}
-
-/// Settings of one build that contradict each other ([`SrdhConfig::check`]).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
-#[non_exhaustive]
-pub enum ConfigConflict {
-    /// [`TopKernels::Both`] shapes a second tree with `lr` beside the one
-    /// shaped with `all`; with the `lr` kernels there is no second.
-    #[error("top kernels `both` shapes a second tree with the lr kernels beside the one shaped with all four; with kernels lr there is only one tree to shape (use kernels all, or top kernels same)")]
-    TopKernelsWithLr,
-    /// [`KernelAxes`] other than `split` moves the direction kernels to
-    /// other axes; the `lr` kernels have none.
-    #[error("kernel axes `{}` prices front-to-back and back-to-front on other axes; kernels lr has neither (use kernels all, or kernel axes split)", .0.name())]
-    KernelAxesWithLr(KernelAxes),
-    /// [`TwoLevelTops`] says which tops the two-level estimate shapes;
-    /// with no two-level levels it shapes none.
-    #[error("two-level tops `{}` says which tops the two-level estimate shapes, but two-level levels is 0, so it shapes none (set the levels, or two-level tops below-one)", .0.name())]
-    TwoLevelTopsWithoutLevels(TwoLevelTops),
 }
 
 /// Children of fewer triangles than this take their hit price from a table.
@@ -720,47 +726,20 @@ pub fn build_srdh_reported(
 ) -> Result<(Bvh, TopChoice), BuildError> {
     config.check()?;
     if hits.ray_count() != rays.len() {
-        return Err(BuildError::InvalidConfig(format!(
-            "the all-hits record has {} rays, the ray set {}",
-            hits.ray_count(),
-            rays.len()
-        )));
+        return Err(BuildError::HitsOfOtherRays {
+            recorded: hits.ray_count(),
+            rays: rays.len(),
+        });
     }
     if hits.triangle_count() != triangles.len() {
-        return Err(BuildError::InvalidConfig(format!(
-            "the all-hits record was traced through {} triangles, the scene has {}",
-            hits.triangle_count(),
-            triangles.len()
-        )));
+        return Err(BuildError::HitsOfOtherScene {
+            traced: hits.triangle_count(),
+            triangles: triangles.len(),
+        });
     }
-    if !(config.sah_weight.is_finite() && config.sah_weight >= 0.0) {
-        return Err(BuildError::InvalidConfig(format!(
-            "sah_weight is {}, must be finite and non-negative",
-            config.sah_weight
-        )));
-    }
-    if config.look_ahead.candidates == 0 {
-        return Err(BuildError::InvalidConfig(
-            "look_ahead.candidates is 0, must be at least 1 (1 is the plain greedy choice)".to_string(),
-        ));
-    }
-    let share = config.look_ahead.min_ray_share;
-    if !(0.0..=1.0).contains(&share) {
-        return Err(BuildError::InvalidConfig(format!(
-            "look_ahead.min_ray_share is {share}, must be in [0, 1]"
-        )));
-    }
-    if let Some(bad) = config
-        .hit_exponents
-        .as_slice()
-        .iter()
-        .find(|&&e| !(e > 0.0 && e <= 1.0))
-    {
-        return Err(BuildError::InvalidConfig(format!(
-            "hit exponent {bad} must be in (0, 1]"
-        )));
-    }
-    let mut prims = sah::prepare(triangles, &config.sah)?;
+    config.check_values()?;
+    config.sah.check_input(triangles)?;
+    let mut prims = prims_of(triangles);
     let earlier = EarlierTree::new(sah_tree, &mut prims);
     let prepared: Vec<PreparedRay> = rays.par_iter().map(PreparedRay::new).collect();
     let exponents = config.hit_exponents.as_slice();
@@ -803,9 +782,7 @@ pub fn build_srdh_reported(
             best
         }
     }) else {
-        return Err(BuildError::InvalidConfig(
-            "no hit exponent to build with".to_string(),
-        ));
+        return Err(ConfigError::NoHitExponent.into());
     };
     let choice = TopChoice {
         kept,
@@ -946,7 +923,7 @@ fn complete(
             };
             (
                 u.start,
-                Some(sah::build_node(slice, u.start, u.level, &sah_config, earlier)),
+                Some(sah::build_subtree(slice, u.start, u.level, &sah_config, earlier)),
             )
         })
         .collect();
@@ -1221,7 +1198,7 @@ fn price_binned(
         // Left boxes grow and right boxes shrink with the split position.
         left_box.clear();
         left_count.clear();
-        let mut acc = sah::EMPTY_BIN;
+        let mut acc = binning::EMPTY_BIN;
         let mut next = 0;
         for &last_left in &cut {
             while next <= last_left {
@@ -1234,7 +1211,7 @@ fn price_binned(
         }
         right_box.clear();
         right_box.resize(splits, Aabb::EMPTY);
-        let mut acc = sah::EMPTY_BIN;
+        let mut acc = binning::EMPTY_BIN;
         let mut next = row.len();
         for i in (0..splits).rev() {
             while next > cut[i] + 1 {
@@ -1579,7 +1556,7 @@ fn build_node(
                 let tests = price_leaf(ctx, prims, start as usize, &rays);
                 let by_rays = tests + leaf_prior(ctx, n) <= choice.cost;
                 let by_sah = || {
-                    sah::best_split(prims, &bounds, &centroids, config)
+                    binning::best_split(prims, &bounds, &centroids, &config.split_search())
                         .is_none_or(|split| config.triangle_cost * n as f32 <= split.cost)
                 };
                 let leaf_is_cheaper = match ctx.config.leaf_rule {
@@ -2172,12 +2149,10 @@ mod tests {
         let other_tree = crate::sah::build_sah(&others, &SahConfig::default()).unwrap();
         let hits = AllHits::trace(&other_tree, &rays);
         match build_srdh(&triangles, &sah_tree, &rays, &hits, &SrdhConfig::default()) {
-            Err(BuildError::InvalidConfig(why)) => {
-                assert!(
-                    why.contains("traced through 50 triangles, the scene has 40"),
-                    "{why}"
-                );
-            }
+            Err(BuildError::HitsOfOtherScene {
+                traced: 50,
+                triangles: 40,
+            }) => {}
             other => panic!("hits of 50 triangles for a scene of 40 were taken: {other:?}"),
         }
     }
@@ -2200,9 +2175,12 @@ mod tests {
             min_ray_share,
             ..LookAhead::DEFAULT
         };
-        assert!(refusal(with(0, 0.25)).contains("look_ahead.candidates is 0"));
+        assert_eq!(refusal(with(0, 0.25)), ConfigError::LookAheadCandidates(0));
         for share in [-0.1, 1.5, f64::NAN] {
-            assert!(refusal(with(8, share)).contains("look_ahead.min_ray_share"));
+            assert!(matches!(
+                refusal(with(8, share)),
+                ConfigError::LookAheadMinRayShare(s) if s.to_bits() == share.to_bits()
+            ));
         }
         for share in [0.0, 1.0] {
             assert!(build_srdh(

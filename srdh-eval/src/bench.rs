@@ -10,7 +10,8 @@ use srdh_build::bake::{bake_timed, bake_with_rays_timed, finish_wide, srdh_stage
 use srdh_build::blob::encode_blob;
 use srdh_build::kernels::oracle_stats;
 use srdh_build::raygen::shadow_rays;
-use srdh_build::sah::{build_sah, BuildError};
+use srdh_build::error::BuildError;
+use srdh_build::sah::build_sah;
 use srdh_build::scene::Scene;
 use srdh_build::srdh::{KernelSet, SrdhConfig, TopKernels};
 use srdh_build::tree::Bvh;

@@ -11,7 +11,8 @@ use serde::Serialize;
 use srdh_build::bake::BakeConfig;
 use srdh_build::raygen::shadow_rays;
 use srdh_build::refit::{cost_per_ray, fixed_cost_per_ray};
-use srdh_build::sah::{build_sah, BuildError};
+use srdh_build::error::{BuildError, ConfigError};
+use srdh_build::sah::build_sah;
 use srdh_build::scene::Scene;
 use srdh_core::Ray;
 
@@ -240,9 +241,10 @@ pub fn run_prediction(
     progress: &mut dyn Progress,
 ) -> Result<ScenePrediction, BuildError> {
     if config.train_resolutions.is_empty() {
-        return Err(BuildError::InvalidConfig(
-            "a prediction needs at least one training resolution".to_owned(),
-        ));
+        return Err(ConfigError::NoTrainingSet {
+            setting: "train_resolutions",
+        }
+        .into());
     }
     let bake = &config.bake;
     progress.stage("SAH build");

@@ -7,7 +7,7 @@
 
 use crate::bench::{run_bench, BenchConfig, BenchError, Progress, Spread};
 use serde::Serialize;
-use srdh_build::sah::BuildError;
+use srdh_build::error::{BuildError, ConfigError};
 use srdh_build::scene::Scene;
 
 /// The methods whose cost depends on the training set.
@@ -86,9 +86,9 @@ pub fn run_stability(
     progress: &mut dyn Progress,
 ) -> Result<StabilityReport, BenchError> {
     if train_resolutions.is_empty() {
-        return Err(BenchError::Build(BuildError::InvalidConfig(
-            "a stability sweep needs at least one training resolution".to_string(),
-        )));
+        return Err(BenchError::Build(BuildError::InvalidConfig(ConfigError::NoTrainingSet {
+            setting: "train_resolutions",
+        })));
     }
     let mut training_sets = Vec::with_capacity(train_resolutions.len());
     let mut costs: Vec<Vec<f64>> = vec![Vec::new(); TRAINED_METHODS.len()];

@@ -11,9 +11,10 @@ mod bake {
     };
     use srdh_build::kernels::{choose_kernels, model_costs};
     use srdh_build::raygen::shadow_rays;
-    use srdh_build::sah::{build_sah, BuildError};
+    use srdh_build::error::{BuildError, ConfigConflict};
+    use srdh_build::sah::build_sah;
     use srdh_build::scene::Scene;
-    use srdh_build::srdh::{ConfigConflict, Fallback, KernelSet, SrdhConfig, TopKernels};
+    use srdh_build::srdh::{Fallback, KernelSet, SrdhConfig, TopKernels};
     use srdh_build::tree::Bvh;
     use srdh_core::Ray;
     use srdh_eval::procedural::city;

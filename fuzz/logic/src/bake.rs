@@ -6,7 +6,8 @@ use crate::input::{pick, Reader};
 use srdh_build::allhits::AllHits;
 use srdh_build::bake::{self, BakeConfig, Method};
 use srdh_build::blob::encode_blob;
-use srdh_build::sah::{build_sah, BuildError, SahConfig, MAX_BINS};
+use srdh_build::error::BuildError;
+use srdh_build::sah::{build_sah, SahConfig, MAX_BINS};
 use srdh_build::scene::{Camera, Light, Scene};
 use srdh_build::srdh::{
     build_srdh, CostModel, Fallback, KernelAxes, KernelSet, LeafRule, LookAhead, SrdhConfig, TopKernels,
