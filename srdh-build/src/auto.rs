@@ -13,10 +13,10 @@
 
 use crate::allhits::AllHits;
 use crate::bake::{finish_wide, ordered, srdh_stage, trained_stages, BakeConfig, BakeTimes, Method};
+use crate::error::{BuildError, ConfigError};
 use crate::provenance::{of_bake, Training};
 use crate::raygen::shadow_rays;
 use crate::refit::{cost_per_ray, fixed_cost_per_ray, split_validation, with_fixed_order};
-use crate::error::{BuildError, ConfigError};
 use crate::sah::build_sah;
 use crate::scene::Scene;
 use crate::srdh::{KernelSet, TopChoice};

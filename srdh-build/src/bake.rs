@@ -3,12 +3,12 @@
 
 use crate::allhits::AllHits;
 use crate::auto::AutoReport;
+/// The build's errors, re-exported where they used to be defined.
+pub use crate::error::{BuildError, IndexError};
 use crate::kernels::{choose_kernels, Costs};
 use crate::provenance::{of_bake, Training};
 use crate::raygen::shadow_rays;
 use crate::sah::build_sah;
-/// The build's errors, re-exported where they used to be defined.
-pub use crate::error::{BuildError, IndexError};
 use crate::scene::Scene;
 use crate::srdh::{
     build_srdh_reported, Fallback, HitExponents, KernelAxes, KernelSet, SrdhConfig, TopChoice, TopKernels,

@@ -41,8 +41,8 @@
 //! assert!(instance::occluded(&top.view(), &rays[0]));
 //! ```
 
-use crate::kernels::{choose_orders, model_costs_of, Costs, Leaves};
 use crate::error::BuildError;
+use crate::kernels::{choose_orders, model_costs_of, Costs, Leaves};
 use crate::sah::{build_sah, SahConfig};
 use crate::srdh::KernelSet;
 use crate::tree::Bvh;

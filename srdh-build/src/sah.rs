@@ -163,7 +163,9 @@ pub(crate) fn build_subtree(
         median_split(prims, &centroids)
     } else {
         match best_split(prims, &bounds, &centroids, &config.split_search()) {
-            Some(split) if !(fits_in_leaf && config.triangle_cost * n as f32 <= split.cost) => split.apply(prims),
+            Some(split) if !(fits_in_leaf && config.triangle_cost * n as f32 <= split.cost) => {
+                split.apply(prims)
+            }
             _ if fits_in_leaf => return leaf,
             // All centroids coincide and the node is too big for a leaf.
             _ => median_split(prims, &centroids),
@@ -257,7 +259,6 @@ mod tests {
         [built(false), built(true)]
     }
 
-
     /// Primitives whose earlier positions repeat (which `EarlierTree::new`
     /// never sets, but a bug might) fill their range's width without filling
     /// the range: the copy gives up, and the build makes the tree itself.
@@ -322,7 +323,6 @@ mod tests {
             "nothing copied from a tree of other triangles"
         );
     }
-
 
     #[test]
     fn every_triangle_lands_in_exactly_one_leaf() {

@@ -7,8 +7,8 @@ use crate::eval::time_passes;
 use crate::render::{render, Render, RenderError};
 use srdh_build::bake::{bake_timed, BakeConfig, Method};
 use srdh_build::blob::{encode_blob, BlobWriteError};
-use srdh_build::raygen::shadow_rays_with_pixels;
 use srdh_build::error::BuildError;
+use srdh_build::raygen::shadow_rays_with_pixels;
 use srdh_build::scene::Scene;
 use std::time::{Duration, Instant};
 

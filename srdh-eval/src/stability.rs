@@ -86,9 +86,11 @@ pub fn run_stability(
     progress: &mut dyn Progress,
 ) -> Result<StabilityReport, BenchError> {
     if train_resolutions.is_empty() {
-        return Err(BenchError::Build(BuildError::InvalidConfig(ConfigError::NoTrainingSet {
-            setting: "train_resolutions",
-        })));
+        return Err(BenchError::Build(BuildError::InvalidConfig(
+            ConfigError::NoTrainingSet {
+                setting: "train_resolutions",
+            },
+        )));
     }
     let mut training_sets = Vec::with_capacity(train_resolutions.len());
     let mut costs: Vec<Vec<f64>> = vec![Vec::new(); TRAINED_METHODS.len()];

@@ -9,9 +9,9 @@ mod bake {
         bake, bake_timed, bake_with_rays, bake_with_rays_timed, ordered, srdh_stage, BakeConfig, BakeTimes,
         Method, Preset,
     };
+    use srdh_build::error::{BuildError, ConfigConflict};
     use srdh_build::kernels::{choose_kernels, model_costs};
     use srdh_build::raygen::shadow_rays;
-    use srdh_build::error::{BuildError, ConfigConflict};
     use srdh_build::sah::build_sah;
     use srdh_build::scene::Scene;
     use srdh_build::srdh::{Fallback, KernelSet, SrdhConfig, TopKernels};
