@@ -16,6 +16,26 @@ pub struct AllHits {
     triangle_count: usize,
 }
 
+impl Bvh {
+    /// Within every leaf, put the triangles that `hits` records most often
+    /// first, and among equals the larger first (see
+    /// [`doubled_area`](crate::tree::doubled_area); stable otherwise). Only
+    /// the order inside leaves changes, so the tree, its boxes and its
+    /// answers stay as they are; an any-hit query then meets the frequent
+    /// occluder of a leaf first.
+    pub fn order_leaves_by_hits(&mut self, hits: &AllHits) {
+        let mut count = vec![0u32; self.source_index().len()];
+        for ray in 0..hits.ray_count() {
+            for &t in hits.hits(ray) {
+                if let Some(c) = count.get_mut(t as usize) {
+                    *c += 1;
+                }
+            }
+        }
+        self.order_leaves_by_counts(&count);
+    }
+}
+
 impl AllHits {
     /// Trace `rays` through `bvh` (in parallel; the result does not depend on
     /// the thread count). Triangle ids are input positions, so they stay

@@ -418,20 +418,11 @@ impl Bvh {
         self.depth
     }
 
-    /// Within every leaf, put the triangles that `hits` records most often
-    /// first, and among equals the larger first (see [`doubled_area`]; stable
-    /// otherwise). Only the order inside leaves changes, so the
-    /// tree, its boxes and its answers stay as they are; an any-hit query then
-    /// meets the frequent occluder of a leaf first.
-    pub fn order_leaves_by_hits(&mut self, hits: &crate::allhits::AllHits) {
-        let mut count = vec![0u32; self.source_index.len()];
-        for ray in 0..hits.ray_count() {
-            for &t in hits.hits(ray) {
-                if let Some(c) = count.get_mut(t as usize) {
-                    *c += 1;
-                }
-            }
-        }
+    /// Within every leaf, put the triangles with the highest `count` (per
+    /// input triangle) first, and among equals the larger first (see
+    /// [`doubled_area`]; stable otherwise): the step of
+    /// [`Bvh::order_leaves_by_hits`] that reorders, below the all-hits record.
+    pub(crate) fn order_leaves_by_counts(&mut self, count: &[u32]) {
         // One buffer for every leaf: most leaves hold a few triangles.
         let mut leaf: Vec<((u32, f32), u32, Triangle)> = Vec::new();
         for node in self
@@ -529,10 +520,8 @@ fn flatten(node: &BuildNode, slot: usize, nodes: &mut Vec<Node>) {
 /// Twice a triangle's area. Where the training rays do not tell a leaf's
 /// triangles apart, the larger goes first: a ray that crosses the leaf's box
 /// meets a triangle with a probability that grows with its area (a convex
-/// body's mean projected area is a quarter of its surface, Cauchy's formula).
-/// Measured with `srdh bench` on the seven shared scenes at 16×16: `ordered`
-/// 0.01–0.06 points better on six and the same on cornell_box, srdh-all at
-/// most 0.01 better, none worse.
+/// body's mean projected area is a quarter of its surface, Cauchy's formula;
+/// docs/decisions.md, *Larger triangle first in a leaf*).
 #[must_use]
 pub fn doubled_area(triangle: &Triangle) -> f32 {
     triangle.doubled_area()
