@@ -184,9 +184,9 @@ pub(crate) const EMPTY_BIN: Bin = Bin {
 };
 
 /// Counts and bounds per bin on each binnable axis, as many per row as the
-/// node's binnings have (filling [`MAX_BINS`] per axis, 36 KiB, where 32 are
-/// used was a third of the build's time). The three rows share one
-/// allocation (a build makes one per node).
+/// node's binnings have, not [`MAX_BINS`]: a build fills one per node, and
+/// filling unused bins is time lost (docs/decisions.md, *Bins sized to the
+/// node*). The three rows share one allocation.
 #[derive(Clone)]
 pub(crate) struct Bins {
     bins: Vec<Bin>,
@@ -473,9 +473,9 @@ fn offer_split(
 }
 
 /// Nodes of at most this many triangles find their best split from their
-/// own bins, not from full rows: clearing and sweeping three rows of 32 bins
-/// for a node of a few triangles was most of the build's time below the top
-/// levels.
+/// own bins, not from full rows: below the top levels, most nodes have a few
+/// triangles and full rows are mostly empty (docs/decisions.md, *Bins sized
+/// to the node*).
 const FEW_FOR_BINS: usize = 8;
 
 /// [`best_split`] over at most [`FEW_FOR_BINS`] primitives: on each axis the
@@ -710,5 +710,4 @@ mod tests {
             assert_eq!(binnings.iter().flatten().count(), if bins == 7 { 2 } else { 3 });
         }
     }
-
 }

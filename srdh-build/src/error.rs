@@ -79,7 +79,7 @@ pub enum BuildError {
 #[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum ConfigError {
-    /// `bins` (bins per axis) outside 2 ..= [`MAX_BINS`](crate::sah::MAX_BINS).
+    /// `bins` (bins per axis) outside 2 ..= [`MAX_BINS`].
     #[error("bins is {0}, must be 2 to {MAX_BINS}")]
     Bins(usize),
     /// `max_leaf_size` outside 1 ..= [`MAX_LEAF_TRIANGLES`].

@@ -314,11 +314,8 @@ fn root_rays(nodes: &[Node], rays: &[PreparedRay]) -> Vec<u32> {
 /// every kernel prices it the same), the node visits the child nearer the ray
 /// origin first (front-to-back on its kernel axis) when the set has that
 /// kernel: a shadow ray's occluder lies near its origin more often than not
-/// (the surface shadowing itself). Measured against taking the parent's
-/// kernel, with `srdh bench`: ordered bunny −0.5% instead of +0.5%, armadillo
-/// −1.0% instead of +0.3%; srdh-all crytek_sponza −54.4% instead of −54.0%,
-/// conference −19.9% instead of −19.6%; no scene worse by more than 0.1
-/// point. With `lr` the node takes its parent's kernel.
+/// (the surface shadowing itself; docs/decisions.md, *Front-to-back where
+/// the rays do not tell*). With `lr` the node takes its parent's kernel.
 ///
 /// `hits` should be of `rays` in a tree over `bvh`'s triangles
 /// ([`AllHits::trace`]); a ray past its end counts as hitting nothing and a

@@ -1,7 +1,7 @@
 //! Stage 1: a binned SAH build (Wald, "On fast construction of SAH-based
 //! bounding volume hierarchies", 2007), parallel on large nodes, with a depth
 //! bound it proves rather than hopes for. Its binning and partitions are
-//! [`crate::binning`]'s, which the SRDH build shares.
+//! the crate's `binning` module's, which the SRDH build shares.
 
 use crate::binning::{
     best_split, bounds_of, levels_needed, median_split, prims_of, Prim, SplitSearch, PARALLEL_THRESHOLD,
