@@ -242,42 +242,17 @@ pub(super) fn price_binned(
         choices: Vec::with_capacity(keep + 1),
     };
     // Per split position, refilled for each axis rather than allocated anew.
-    let mut cut: Vec<usize> = Vec::new();
-    let mut left_box: Vec<Aabb> = Vec::new();
-    let mut left_count: Vec<u32> = Vec::new();
-    let mut right_box: Vec<Aabb> = Vec::new();
+    let mut split_row = SplitRow::default();
     let mut hit_price: Vec<(f64, f64)> = Vec::new();
     let mut prior: Vec<f64> = Vec::new();
-    let octants = octant_set(rays.iter().map(|&r| &ctx.rays[r as usize]));
-    // Per axis, whether some rays head each way on it: where all head one
-    // way, a direction kernel on it orders the node as left- or right-first.
-    let both_ways = [0, 1, 2].map(|axis| {
-        let negative = (0..8)
-            .filter(|o| octants & (1 << o) != 0 && (o >> axis) & 1 != 0)
-            .count();
-        negative > 0 && negative < octants.count_ones() as usize
-    });
-    // Rays are tallied per group of headings: by their sign on the split
-    // axis (groups 0 and 1, positive and negative), or, where direction
-    // kernels may read any axis and the rays head into several octants, by
-    // octant (each group then one octant, `group_octant`).
-    let by_octant = ctx.any_axis && octants.count_ones() > 1;
-    let mut group_octant = [0u32; 8];
-    let groups = if by_octant {
-        let mut n = 0;
-        for o in (0..8).filter(|o| octants & (1 << o) != 0) {
-            group_octant[n] = o;
-            n += 1;
-        }
-        n
-    } else {
-        2
-    };
-    // Where each octant's rays are tallied (only read where `by_octant`).
-    let mut group_of_octant = [0usize; 8];
-    for (g, &o) in group_octant[..groups].iter().enumerate() {
-        group_of_octant[o as usize] = g;
-    }
+    let headings = Headings::of(ctx, rays);
+    let Headings {
+        both_ways,
+        by_octant,
+        group_octant,
+        groups,
+        ..
+    } = headings;
     // [left-first, right-first] × group.
     let mut steps: [[Steps; 8]; 2] = Default::default();
     let Some(total) = rows
@@ -289,108 +264,15 @@ pub(super) fn price_binned(
         return Vec::new();
     };
     for &(binning, row) in rows.iter().flatten() {
-        // The splits priced, by the last bin of their left side. With a
-        // shortlist of one, only those after a non-empty bin but the last: a
-        // split after an empty bin is the one before it, every count the
-        // same, and cannot displace it; outside these a side is empty. (Most
-        // bins of a small node are empty.) A longer shortlist, the
-        // look-ahead's, prices every position, equal ones included.
-        cut.clear();
-        if keep == 1 {
-            let last = row.iter().rposition(|b| b.count > 0).unwrap_or(0);
-            cut.extend((0..last).filter(|&b| row[b].count > 0));
-        } else {
-            cut.extend(0..row.len() - 1);
-        }
+        split_row.fill(row, keep);
+        let any_hit = tally_rays(ctx, members, rays, &binning, &split_row, &headings, &mut steps);
+        let SplitRow {
+            cut,
+            left_box,
+            left_count,
+            right_box,
+        } = &split_row;
         let splits = cut.len();
-        // Split position of the first split whose left side holds `bin`.
-        let position_of = |bin: usize| cut.partition_point(|&b| b < bin);
-        // Left boxes grow and right boxes shrink with the split position.
-        left_box.clear();
-        left_count.clear();
-        let mut acc = binning::EMPTY_BIN;
-        let mut next = 0;
-        for &last_left in &cut {
-            while next <= last_left {
-                acc.bounds = acc.bounds.union(row[next].bounds);
-                acc.count += row[next].count;
-                next += 1;
-            }
-            left_box.push(acc.bounds);
-            left_count.push(acc.count);
-        }
-        right_box.clear();
-        right_box.resize(splits, Aabb::EMPTY);
-        let mut acc = binning::EMPTY_BIN;
-        let mut next = row.len();
-        for i in (0..splits).rev() {
-            while next > cut[i] + 1 {
-                next -= 1;
-                acc.bounds = acc.bounds.union(row[next].bounds);
-            }
-            right_box[i] = acc.bounds;
-        }
-        for s in steps.iter_mut().flat_map(|kind| &mut kind[..groups]) {
-            s.reset(splits);
-        }
-        let mut any_hit = false;
-        for &r in rays {
-            let ray = &ctx.rays[r as usize];
-            let mut hit_bins: Option<(usize, usize)> = None;
-            for &t in ctx.hits.hits(r as usize) {
-                if let Some(centroid) = members.centroid(ctx.position(t)) {
-                    let bin = binning.bin(centroid);
-                    let (low, high) = hit_bins.get_or_insert((bin, bin));
-                    *low = (*low).min(bin);
-                    *high = (*high).max(bin);
-                    any_hit = true;
-                }
-            }
-            let facts = RaySplitFacts {
-                first_left_cross: left_box.partition_point(|b| !crosses(ray, b)),
-                right_cross_end: right_box.partition_point(|b| crosses(ray, b)),
-                first_left_hit: hit_bins.map_or(usize::MAX, |(low, _)| position_of(low)),
-                right_hit_end: hit_bins.map_or(0, |(_, high)| position_of(high)),
-            };
-            let group = if by_octant {
-                group_of_octant[(ray.negative_bits() & 7) as usize]
-            } else {
-                ((ray.negative_bits() >> binning.axis) & 1) as usize
-            };
-            let [lf, rf] = &mut steps;
-            let (lf, rf) = (&mut lf[group], &mut rf[group]);
-            let f = &facts;
-            // Left first: the left child is always visited; the right one
-            // unless the left held a hit (i >= first_left_hit).
-            lf.add(|t| &mut t.a, 0, splits);
-            lf.add(|t| &mut t.b, f.first_left_cross, splits);
-            lf.add(|t| &mut t.c, 0, f.first_left_hit);
-            lf.add(|t| &mut t.d, 0, f.first_left_hit.min(f.right_cross_end));
-            // The right child holds a hit below `right_hit_end`, the left
-            // one from `first_left_hit` on.
-            lf.add(|t| &mut t.e, f.first_left_cross.max(f.first_left_hit), splits);
-            lf.add(
-                |t| &mut t.f,
-                0,
-                f.first_left_hit.min(f.right_cross_end).min(f.right_hit_end),
-            );
-            // Right first: the mirror image; the left child is visited once
-            // the right one holds no hit.
-            let left_visited_from = f.right_hit_end;
-            rf.add(|t| &mut t.c, 0, splits);
-            rf.add(|t| &mut t.d, 0, f.right_cross_end);
-            rf.add(|t| &mut t.a, left_visited_from, splits);
-            rf.add(|t| &mut t.b, left_visited_from.max(f.first_left_cross), splits);
-            rf.add(|t| &mut t.f, 0, f.right_cross_end.min(f.right_hit_end));
-            rf.add(
-                |t| &mut t.e,
-                left_visited_from.max(f.first_left_cross).max(f.first_left_hit),
-                splits,
-            );
-        }
-        for s in steps.iter_mut().flat_map(|kind| &mut kind[..groups]) {
-            s.integrate();
-        }
         let split_axis = Axis::from_index(binning.axis).unwrap_or(Axis::X);
         // What a ray that hits inside each candidate child pays for it (only
         // read where one does; from the table, see `Context::hit_prices`).
@@ -502,6 +384,201 @@ pub(super) fn price_binned(
         }
     }
     best.choices
+}
+
+/// How a node's rays are grouped by heading for [`price_binned`]'s tallies.
+#[derive(Clone, Copy)]
+struct Headings {
+    /// Per axis, whether some rays head each way on it: where all head one
+    /// way, a direction kernel on it orders the node as left- or right-first.
+    both_ways: [bool; 3],
+    /// Rays are tallied per group of headings: by their sign on the split
+    /// axis (groups 0 and 1, positive and negative), or, where direction
+    /// kernels may read any axis and the rays head into several octants, by
+    /// octant (each group then one octant, `group_octant`).
+    by_octant: bool,
+    group_octant: [u32; 8],
+    groups: usize,
+    /// Where each octant's rays are tallied (only read where `by_octant`).
+    group_of_octant: [usize; 8],
+}
+
+impl Headings {
+    /// The groups of the node's `rays`.
+    fn of(ctx: &Context<'_>, rays: &[u32]) -> Headings {
+        let octants = octant_set(rays.iter().map(|&r| &ctx.rays[r as usize]));
+        let both_ways = [0, 1, 2].map(|axis| {
+            let negative = (0..8)
+                .filter(|o| octants & (1 << o) != 0 && (o >> axis) & 1 != 0)
+                .count();
+            negative > 0 && negative < octants.count_ones() as usize
+        });
+        let by_octant = ctx.any_axis && octants.count_ones() > 1;
+        let mut group_octant = [0u32; 8];
+        let groups = if by_octant {
+            let mut n = 0;
+            for o in (0..8).filter(|o| octants & (1 << o) != 0) {
+                group_octant[n] = o;
+                n += 1;
+            }
+            n
+        } else {
+            2
+        };
+        let mut group_of_octant = [0usize; 8];
+        for (g, &o) in group_octant[..groups].iter().enumerate() {
+            group_of_octant[o as usize] = g;
+        }
+        Headings {
+            both_ways,
+            by_octant,
+            group_octant,
+            groups,
+            group_of_octant,
+        }
+    }
+
+    /// The group `ray` is tallied in, for splits on `axis`.
+    fn group(&self, ray: &PreparedRay, axis: usize) -> usize {
+        if self.by_octant {
+            self.group_of_octant[(ray.negative_bits() & 7) as usize]
+        } else {
+            ((ray.negative_bits() >> axis) & 1) as usize
+        }
+    }
+}
+
+/// The splits [`price_binned`] prices on one axis, with each split's left
+/// box and count and right box.
+#[derive(Default)]
+struct SplitRow {
+    cut: Vec<usize>,
+    left_box: Vec<Aabb>,
+    left_count: Vec<u32>,
+    right_box: Vec<Aabb>,
+}
+
+impl SplitRow {
+    /// Refill for the bins `row` and a shortlist of `keep`.
+    fn fill(&mut self, row: &[Bin], keep: usize) {
+        // The splits priced, by the last bin of their left side. With a
+        // shortlist of one, only those after a non-empty bin but the last: a
+        // split after an empty bin is the one before it, every count the
+        // same, and cannot displace it; outside these a side is empty. (Most
+        // bins of a small node are empty.) A longer shortlist, the
+        // look-ahead's, prices every position, equal ones included.
+        self.cut.clear();
+        if keep == 1 {
+            let last = row.iter().rposition(|b| b.count > 0).unwrap_or(0);
+            self.cut.extend((0..last).filter(|&b| row[b].count > 0));
+        } else {
+            self.cut.extend(0..row.len() - 1);
+        }
+        let splits = self.cut.len();
+        // Left boxes grow and right boxes shrink with the split position.
+        self.left_box.clear();
+        self.left_count.clear();
+        let mut acc = binning::EMPTY_BIN;
+        let mut next = 0;
+        for &last_left in &self.cut {
+            while next <= last_left {
+                acc.bounds = acc.bounds.union(row[next].bounds);
+                acc.count += row[next].count;
+                next += 1;
+            }
+            self.left_box.push(acc.bounds);
+            self.left_count.push(acc.count);
+        }
+        self.right_box.clear();
+        self.right_box.resize(splits, Aabb::EMPTY);
+        let mut acc = binning::EMPTY_BIN;
+        let mut next = row.len();
+        for i in (0..splits).rev() {
+            while next > self.cut[i] + 1 {
+                next -= 1;
+                acc.bounds = acc.bounds.union(row[next].bounds);
+            }
+            self.right_box[i] = acc.bounds;
+        }
+    }
+
+    /// Split position of the first split whose left side holds `bin`.
+    fn position_of(&self, bin: usize) -> usize {
+        self.cut.partition_point(|&b| b < bin)
+    }
+}
+
+/// Tally `rays` for the splits of `row` on `binning`'s axis into `steps`
+/// ([left-first, right-first] × heading group), integrated; whether any of
+/// them hits a triangle of `members`.
+fn tally_rays(
+    ctx: &Context<'_>,
+    members: &Members<'_>,
+    rays: &[u32],
+    binning: &Binning,
+    row: &SplitRow,
+    headings: &Headings,
+    steps: &mut [[Steps; 8]; 2],
+) -> bool {
+    let splits = row.cut.len();
+    for s in steps.iter_mut().flat_map(|kind| &mut kind[..headings.groups]) {
+        s.reset(splits);
+    }
+    let mut any_hit = false;
+    for &r in rays {
+        let ray = &ctx.rays[r as usize];
+        let mut hit_bins: Option<(usize, usize)> = None;
+        for &t in ctx.hits.hits(r as usize) {
+            if let Some(centroid) = members.centroid(ctx.position(t)) {
+                let bin = binning.bin(centroid);
+                let (low, high) = hit_bins.get_or_insert((bin, bin));
+                *low = (*low).min(bin);
+                *high = (*high).max(bin);
+                any_hit = true;
+            }
+        }
+        let facts = RaySplitFacts {
+            first_left_cross: row.left_box.partition_point(|b| !crosses(ray, b)),
+            right_cross_end: row.right_box.partition_point(|b| crosses(ray, b)),
+            first_left_hit: hit_bins.map_or(usize::MAX, |(low, _)| row.position_of(low)),
+            right_hit_end: hit_bins.map_or(0, |(_, high)| row.position_of(high)),
+        };
+        let group = headings.group(ray, binning.axis);
+        let [lf, rf] = &mut *steps;
+        let (lf, rf) = (&mut lf[group], &mut rf[group]);
+        let f = &facts;
+        // Left first: the left child is always visited; the right one
+        // unless the left held a hit (i >= first_left_hit).
+        lf.add(|t| &mut t.a, 0, splits);
+        lf.add(|t| &mut t.b, f.first_left_cross, splits);
+        lf.add(|t| &mut t.c, 0, f.first_left_hit);
+        lf.add(|t| &mut t.d, 0, f.first_left_hit.min(f.right_cross_end));
+        // The right child holds a hit below `right_hit_end`, the left
+        // one from `first_left_hit` on.
+        lf.add(|t| &mut t.e, f.first_left_cross.max(f.first_left_hit), splits);
+        lf.add(
+            |t| &mut t.f,
+            0,
+            f.first_left_hit.min(f.right_cross_end).min(f.right_hit_end),
+        );
+        // Right first: the mirror image; the left child is visited once
+        // the right one holds no hit.
+        let left_visited_from = f.right_hit_end;
+        rf.add(|t| &mut t.c, 0, splits);
+        rf.add(|t| &mut t.d, 0, f.right_cross_end);
+        rf.add(|t| &mut t.a, left_visited_from, splits);
+        rf.add(|t| &mut t.b, left_visited_from.max(f.first_left_cross), splits);
+        rf.add(|t| &mut t.f, 0, f.right_cross_end.min(f.right_hit_end));
+        rf.add(
+            |t| &mut t.e,
+            left_visited_from.max(f.first_left_cross).max(f.first_left_hit),
+            splits,
+        );
+    }
+    for s in steps.iter_mut().flat_map(|kind| &mut kind[..headings.groups]) {
+        s.integrate();
+    }
+    any_hit
 }
 
 /// Sort a would-be leaf's triangles most-hit first (by the node's rays; among
