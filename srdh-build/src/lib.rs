@@ -69,6 +69,7 @@
 //! allocating).
 #![warn(missing_docs)]
 
+mod aabb;
 pub mod allhits;
 pub mod atomic;
 pub mod auto;

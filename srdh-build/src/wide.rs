@@ -10,7 +10,7 @@
 //! binary traversal's triangles in the binary traversal's order. A binary leaf of more than
 //! [`MAX_WIDE_LEAF_TRIANGLES`] triangles becomes a wide node of chunks.
 
-use crate::tree::Aabb;
+use crate::aabb::Aabb;
 use srdh_core::wide::{MAX_WIDE_INDEX, MAX_WIDE_LEAF_TRIANGLES, WIDTH};
 use srdh_core::{
     occluded_counted_wide_subtree, occluded_counted_with_order, BvhView, Node, PreparedRay, Ray, Triangle,
