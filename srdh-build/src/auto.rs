@@ -13,10 +13,11 @@
 
 use crate::allhits::AllHits;
 use crate::bake::{finish_wide, ordered, srdh_stage, trained_stages, BakeConfig, BakeTimes, Method};
+use crate::error::{BuildError, ConfigError};
 use crate::provenance::{of_bake, Training};
 use crate::raygen::shadow_rays;
 use crate::refit::{cost_per_ray, fixed_cost_per_ray, split_validation, with_fixed_order};
-use crate::sah::{build_sah, BuildError};
+use crate::sah::build_sah;
 use crate::scene::Scene;
 use crate::srdh::{KernelSet, TopChoice};
 use crate::tree::Bvh;
@@ -28,8 +29,8 @@ use std::time::Instant;
 /// to be kept: this share of the best fixed SAH order's validation cost,
 /// one point in the units every result here is given in (cost against the
 /// best fixed SAH order). A smaller difference is about what two disjoint
-/// validation sets of one setup disagree by (docs/results.md, "Auto"), and
-/// does not pay for a model a moved camera can break.
+/// validation sets of one setup disagree by (docs/decisions.md, *Auto's
+/// margin*), and does not pay for a model a moved camera can break.
 pub const MARGIN: f64 = 0.01;
 
 /// The first training pre-render auto tries (N×N), or `train_res` if that
@@ -411,15 +412,17 @@ fn run(
             KeptTree::Sah(fixed_kernel)
         } else {
             // The trained candidates follow the SAH tree's order.
-            let trained = trained.into_iter().nth(chosen - 1).ok_or_else(|| {
-                BuildError::InvalidConfig(format!("auto kept candidate {chosen}, which it did not train"))
-            })?;
+            let trained = trained
+                .into_iter()
+                .nth(chosen - 1)
+                .ok_or(BuildError::AutoKeptUntrained { candidate: chosen })?;
             KeptTree::Trained(Box::new(trained), rays)
         };
         kept = Some((levels.len() - 1, tree));
     }
-    let (kept_level, tree) =
-        kept.ok_or_else(|| BuildError::InvalidConfig("auto was given no training set to try".to_owned()))?;
+    let (kept_level, tree) = kept.ok_or(ConfigError::NoTrainingSet {
+        setting: "auto's training ladder",
+    })?;
     Ok(Ran {
         levels,
         kept_level,

@@ -69,12 +69,16 @@
 //! allocating).
 #![warn(missing_docs)]
 
+mod aabb;
 pub mod allhits;
 pub mod atomic;
 pub mod auto;
 pub mod bake;
+mod binning;
 pub mod blob;
 pub mod closest;
+mod earlier;
+pub mod error;
 pub mod gltf;
 pub mod input;
 pub mod instances;
@@ -89,11 +93,11 @@ pub mod srdh;
 pub mod tree;
 pub mod wide;
 
-pub use bake::{bake, bake_indexed, bake_with_rays, indexed_triangles, BakeConfig, IndexError, Method};
+pub use bake::{bake, bake_indexed, bake_with_rays, indexed_triangles, BakeConfig, Method};
 pub use blob::{encode_blob, read_blob, write_blob, BlobBytes, BlobReadError, BlobWriteError};
+pub use error::{BuildError, ConfigConflict, ConfigError, IndexError};
 pub use gltf::{load_gltf, GltfError};
 pub use rayfile::{read_occ, read_rays, write_occ, write_rays, FormatError, RayFileError};
-pub use sah::BuildError;
 pub use scene::{load_mesh, load_obj, Camera, Light, Scene, SceneError, SceneFile};
 pub use srdh_core::{Ray, Triangle};
 pub use tree::{Bvh, BvhError};

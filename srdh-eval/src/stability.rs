@@ -7,7 +7,7 @@
 
 use crate::bench::{run_bench, BenchConfig, BenchError, Progress, Spread};
 use serde::Serialize;
-use srdh_build::sah::BuildError;
+use srdh_build::error::{BuildError, ConfigError};
 use srdh_build::scene::Scene;
 
 /// The methods whose cost depends on the training set.
@@ -87,7 +87,9 @@ pub fn run_stability(
 ) -> Result<StabilityReport, BenchError> {
     if train_resolutions.is_empty() {
         return Err(BenchError::Build(BuildError::InvalidConfig(
-            "a stability sweep needs at least one training resolution".to_string(),
+            ConfigError::NoTrainingSet {
+                setting: "train_resolutions",
+            },
         )));
     }
     let mut training_sets = Vec::with_capacity(train_resolutions.len());
