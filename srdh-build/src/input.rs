@@ -1,5 +1,8 @@
-//! Input files: what every reader checks before it opens one.
+//! Input: what every reader checks before it opens a file, and the
+//! triangles of an indexed mesh.
 
+use crate::error::IndexError;
+use srdh_core::Triangle;
 use std::io;
 use std::path::Path;
 
@@ -20,6 +23,38 @@ pub fn check_regular_file(path: impl AsRef<Path>) -> io::Result<()> {
         return Err(io::Error::other("not a regular file"));
     }
     Ok(())
+}
+
+/// The triangles of an indexed mesh, in `indices` order: triangle `i` has
+/// the corners `positions[indices[i][0]]`, `positions[indices[i][1]]`,
+/// `positions[indices[i][2]]`. Positions are `[f32; 3]` or glam's `Vec3`,
+/// indices `[u32; 3]` or glam's `UVec3`.
+///
+/// # Errors
+/// An [`IndexError`] naming the first triangle with an index past the last
+/// position, and that index.
+pub fn indexed_triangles(
+    positions: &[impl Copy + Into<[f32; 3]>],
+    indices: &[impl Copy + Into<[u32; 3]>],
+) -> Result<Vec<Triangle>, IndexError> {
+    indices
+        .iter()
+        .enumerate()
+        .map(|(triangle, &corners)| {
+            let corners: [u32; 3] = corners.into();
+            let corner = |k: usize| {
+                positions
+                    .get(corners[k] as usize)
+                    .map(|&p| p.into())
+                    .ok_or(IndexError {
+                        triangle,
+                        index: corners[k],
+                        positions: positions.len(),
+                    })
+            };
+            Ok(Triangle::new(corner(0)?, corner(1)?, corner(2)?))
+        })
+        .collect()
 }
 
 #[cfg(test)]

@@ -5,8 +5,8 @@
 //! it tried; `srdh bake` adds [`PRESET`]; each `srdh refit` appends a
 //! [`REFIT`] line and keeps the rest.
 
-use crate::auto::{AutoReport, Validation};
-use crate::bake::{BakeConfig, BakeTimes, Method};
+use crate::config::{BakeConfig, Method};
+use crate::report::{AutoReport, BakeTimes, Validation};
 
 /// What was baked: the method and its kernels.
 pub const METHOD: &str = "method";

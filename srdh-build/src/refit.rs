@@ -3,10 +3,11 @@
 //! validation rays least. No tree is rebuilt, so a refit takes milliseconds.
 
 use crate::allhits::AllHits;
-use crate::bake::{ordered, BakeConfig};
+use crate::config::BakeConfig;
 use crate::provenance::{Provenance, REFIT};
 use crate::raygen::splitmix64;
 use crate::srdh::KernelSet;
+use crate::stages::ordered;
 use crate::tree::Bvh;
 use crate::wide::WideOpening;
 use rayon::prelude::*;

@@ -65,7 +65,7 @@ pub(super) fn primitive_triangles(
             .map(|i| [corners[i + 1], corners[i + 2], corners[0]])
             .collect(),
     };
-    crate::bake::indexed_triangles(&positions, &triples).map_err(|e| {
+    crate::input::indexed_triangles(&positions, &triples).map_err(|e| {
         problem(PrimitiveProblem::IndexOutOfRange {
             triangle: e.triangle,
             index: e.index,
