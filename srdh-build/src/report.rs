@@ -12,7 +12,7 @@ pub struct BakeTimes {
     /// Stage 1, the SAH build.
     pub sah_s: f64,
     /// The training pre-render (primary rays through the SAH tree); zero
-    /// when the training rays are given ([`bake_with_rays_timed`]).
+    /// when the training rays are given ([`bake_with_rays_timed`](crate::bake::bake_with_rays_timed)).
     pub train_rays_s: f64,
     /// All hits of the training rays in the SAH tree.
     pub all_hits_s: f64,
@@ -132,7 +132,7 @@ pub struct Level {
     pub train_rays_occluded: usize,
     /// The candidates, simplest first, each priced on the validation rays.
     pub candidates: Vec<CandidateCost>,
-    /// The one the margin rule keeps ([`simplest_within`]).
+    /// The one the margin rule keeps ([`simplest_within`](crate::auto::simplest_within)).
     pub chosen: usize,
 }
 
@@ -149,7 +149,7 @@ impl Level {
 #[serde(rename_all = "kebab-case")]
 pub enum Validation {
     /// An N×N pre-render whose pixels no training render shares
-    /// ([`validation_res`]), with its seed.
+    /// ([`validation_res`](crate::auto::validation_res)), with its seed.
     PreRender {
         /// N.
         res: u32,
@@ -158,7 +158,7 @@ pub enum Validation {
     },
     /// Given, beside the training rays.
     Given,
-    /// Split off the given rays ([`split_validation`]); the candidates
+    /// Split off the given rays ([`split_validation`](crate::refit::split_validation)); the candidates
     /// trained on the rest, and the kept method then on all of them.
     Split,
 }

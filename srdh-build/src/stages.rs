@@ -131,7 +131,7 @@ fn restructured(
 /// the traversal's counts equal (the kernels' tests check it), so the rays
 /// are traced rather than the model solved, for a fraction of the time.
 /// A ray's hits end it only where `hits` records them: all of them, or
-/// those an occlusion filter accepted ([`bake_with_rays_filtered`]).
+/// those an occlusion filter accepted ([`bake_with_rays_filtered`](crate::bake::bake_with_rays_filtered)).
 fn training_cost(bvh: &Bvh, rays: &[Ray], hits: &AllHits, config: &BakeConfig) -> f64 {
     // The binary traversal's counts alone: the wide tree is not priced.
     let view = bvh.view();

@@ -1,7 +1,7 @@
 //! Why a scene could not be loaded, and where in its files.
 
 use super::MAX_COORDINATE;
-use crate::gltf::GltfError;
+use crate::scene::gltf::GltfError;
 use std::fmt;
 use std::io;
 use std::path::{Path, PathBuf};

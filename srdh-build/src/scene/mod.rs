@@ -1,6 +1,6 @@
 //! Scenes: triangles, a camera and lights, as `scene.toml` describes them
 //! (`FORMATS.md` in the shared data fixes the format), and the meshes they
-//! name: OBJ here, glTF in [`crate::gltf`].
+//! name: OBJ here, glTF in [`crate::scene::gltf`] (also at [`crate::gltf`]).
 //!
 //! [`SceneFile`] and [`Scene`] are the public face; the `scene.toml` model
 //! and its checks, the OBJ loader and the errors are submodules, their
@@ -8,6 +8,7 @@
 
 mod description;
 mod error;
+pub mod gltf;
 mod obj;
 #[cfg(test)]
 mod tests;
@@ -102,7 +103,7 @@ pub fn load_mesh(path: impl AsRef<Path>) -> Result<Vec<Triangle>, SceneError> {
     let path = path.as_ref();
     match MeshFormat::of(path) {
         MeshFormat::Obj => load_obj(path),
-        MeshFormat::Gltf => crate::gltf::load_gltf(path),
+        MeshFormat::Gltf => crate::scene::gltf::load_gltf(path),
     }
 }
 
