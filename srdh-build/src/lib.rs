@@ -67,6 +67,28 @@
 //! refit when the light moves), and the workspace's `examples/firmware`
 //! crate (a blob baked by a build script, embedded, traced without
 //! allocating).
+//!
+//! ## The layers
+//!
+//! A bake calls down through these, and no module imports one above it:
+//!
+//! - [`mod@bake`]: the entry points ([`bake()`], [`bake_with_rays`],
+//!   [`bake_indexed`]), which dispatch by [`Method`] to
+//! - [`auto`], which prices the candidate models on validation rays and
+//!   keeps the smallest worth it, using [`refit`] (an existing tree's
+//!   kernels re-chosen for new rays);
+//! - the three stages (a private module): the [`sah`] tree, the
+//!   [`allhits`] record of every hit, and the [`srdh`] build (`top` →
+//!   `shape` → `two_level` → `price` → `config`), then [`kernels`], the
+//!   bottom-up kernel choice;
+//! - their parts: the binned-SAH steps both builds partition with
+//!   (`binning`), the stage-1 subtrees the SRDH build copies (`earlier`),
+//!   the typed [`error`]s, the [`tree`] and its 4-wide collapse ([`wide`]).
+//!
+//! Beside them: [`BakeConfig`] and the blob's [`provenance`]; input
+//! ([`scene`] with its OBJ and glTF loaders, [`input`], [`raygen`] and
+//! [`closest`] for pre-rendered shadow rays, [`rayfile`]); output
+//! ([`blob`], [`atomic`]); and [`instances`], a top level over baked blobs.
 #![warn(missing_docs)]
 
 mod aabb;
