@@ -8,7 +8,7 @@ use std::path::Path;
 
 #[macro_use]
 mod support;
-use support::{fails, ok, read_json, scene_dir_name, Fixture, OBJ, TOML};
+use support::{fails, ok, read_json, read_svg, scene_dir_name, Fixture, OBJ, TOML};
 
 #[test]
 fn demo_export_writes_a_scene_that_bakes() {
@@ -176,11 +176,7 @@ fn bench_writes_its_json_report_and_chart() {
     for build in ["srdh_lr", "srdh_all", "srdh_perfect"] {
         assert!(report["sah_tree_kept"][build].is_boolean(), "{build}");
     }
-    let svg = std::fs::read_to_string(&chart).unwrap();
-    assert!(
-        svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"),
-        "not an SVG document"
-    );
+    let svg = read_svg(&chart);
     for method in ["sah-left", "ordered", "srdh-all", "ordered-perfect", "oracle-sah"] {
         assert!(svg.contains(method), "the chart does not name {method}");
     }
@@ -233,11 +229,7 @@ fn stability_reports_each_training_set_as_bench_does_and_their_summary() {
         "--chart",
         chart
     ]);
-    let svg = std::fs::read_to_string(&chart).unwrap();
-    assert!(
-        svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"),
-        "not an SVG document"
-    );
+    let svg = read_svg(&chart);
     for method in ["ordered", "srdh-lr", "srdh-all"] {
         assert!(svg.contains(method), "the chart does not name {method}");
     }
@@ -342,8 +334,7 @@ fn stability_moves_reports_every_case_and_repeats() {
     let (json2, chart2) = (f.path("moves2.json"), f.path("moves2.svg"));
     run(&json2, &chart2);
     assert_eq!(read_json(&json2), report, "a second run differs");
-    let svg = std::fs::read_to_string(&chart).unwrap();
-    assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+    let svg = read_svg(&chart);
     for needle in ["1.00", "1.02", "select", "refit", "multi", "auto", "turn 90°"] {
         assert!(svg.contains(needle), "the chart has no {needle:?}");
     }
@@ -444,8 +435,7 @@ fn stability_predict_fits_every_scene_and_repeats() {
     let (json2, chart2) = (f.path("predict2.json"), f.path("predict2.svg"));
     run(&json2, &chart2);
     assert_eq!(read_json(&json2), report, "a second run differs");
-    let svg = std::fs::read_to_string(&chart).unwrap();
-    assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+    let svg = read_svg(&chart);
     for needle in ["measured = predicted", "srdh: R²", name.as_str(), "other"] {
         assert!(svg.contains(needle), "the chart has no {needle:?}");
     }

@@ -134,6 +134,17 @@ pub fn read_json(path: &Path) -> serde_json::Value {
     serde_json::from_slice(&bytes).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
+/// The SVG document in the file at `path`, asserted to be one whole.
+pub fn read_svg(path: &Path) -> String {
+    let svg = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    assert!(
+        svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"),
+        "{} is not an SVG document",
+        path.display()
+    );
+    svg
+}
+
 /// The provenance lines of the blob at `path` (see `srdh_build::provenance`).
 pub fn provenance_of(path: &Path) -> String {
     let bytes = read_blob(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
